@@ -4,7 +4,9 @@ Default CPU config (64^3 input, ModelConfig defaults, 75/75/600 handles) on a
 7-structure template of about 5,600 vertices (800 per structure, the default
 template size) built from a synthetic label map. W is a normalised Gaussian
 stand-in (timing does not depend on W's values). Prints each part's seconds and
-its ratio to the whole step measured in the same run; ``HEARTKIT_FAST=1`` shrinks
+its ratio to the whole step measured in the same run, then the per-sample cost of
+batch 1 / 2 in the contiguous and channels-last layouts against batch 1 contiguous
+(``train.batch_size``, ``train.channels_last``); ``HEARTKIT_FAST=1`` shrinks
 to 32^3 and fewer vertices.
 
     .venv/bin/python benchmarks/training.py [--threads N] [--steps K]
@@ -122,6 +124,32 @@ def main(argv=None) -> int:
     plain._plain.clear()
     plain[0]
     print(f"un-augmented sample {time.perf_counter() - t0:.3f} s (cached after the first read: ~0)")
+
+    # Batch size and memory layout (train.batch_size, train.channels_last): model forward + loss +
+    # backward + Adam per *sample*, against batch 1 in the contiguous layout (a plain model), same run.
+    print(f"\n{'batch, layout':<26}{'s / sample':>11}{'speedup':>9}   (forward+loss+backward+step, mean of {args.steps})")
+    ref = None
+    for B, cl in ((1, False), (1, True), (2, False), (2, True)):
+        torch.manual_seed(0)
+        m = HeartDeformNet(ModelConfig(input_size=size, handle_counts=counts), space, device="cpu")
+        fmt = torch.channels_last_3d if cl else torch.contiguous_format
+        m.to(memory_format=fmt)
+        o = torch.optim.Adam(m.parameters(), lr=1e-3)
+        batch = _to_device(collate([plain[0]] * B), torch.device("cpu"))
+        x = batch["image"].contiguous(memory_format=fmt)
+        ts = []
+        for s in range(args.steps + 1):
+            t0 = time.perf_counter()
+            loss, _ = loss_fn(m(x), batch)
+            o.zero_grad()
+            loss.backward()
+            o.step()
+            if s:
+                ts.append((time.perf_counter() - t0) / B)
+        per_sample = float(np.mean(ts))
+        ref = ref or per_sample
+        name = f"{B}, {'channels-last' if cl else 'contiguous'}"
+        print(f"{name:<26}{per_sample:>11.3f}{ref / per_sample:>9.2f}")
     return 0
 
 

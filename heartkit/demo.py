@@ -29,7 +29,16 @@ NAMES = list(STRUCTURES.values())
 
 @dataclass
 class DemoPlan:
-    """Sizes of the demo; :meth:`default` is the 2-core CPU plan, :meth:`fast` the CI smoke plan."""
+    """Sizes of the demo; :meth:`default` is the 2-core CPU plan, :meth:`fast` the CI smoke plan.
+
+    The training values override ``heartkit/training/default.yaml`` for this time-bound run:
+    batches of ``batch_size`` (2: oneDNN's batched 3D convolutions cost about as much per
+    step as one sample's, so twice the samples per minute), a cosine decay of ``lr`` to
+    ``min_lr`` over ``train_minutes`` after ``warmup_steps``, and lighter regularisation
+    (``dropout``, ``elastic_prob``, ``crop_prob``) because a 15-minute run under-fits:
+    its training loss stays above its validation loss. Measured effects are in
+    pretrained/README.md.
+    """
 
     size: int = 64
     train_ct: int = 36
@@ -38,8 +47,13 @@ class DemoPlan:
     val: int = 4
     test_ct: int = 8
     test_mr: int = 8
-    train_minutes: float = 14.0
+    train_minutes: float = 15.0
     lr: float = 3e-3
+    batch_size: int = 2
+    warmup_steps: int = 20
+    dropout: float = 0.0
+    elastic_prob: float = 0.2
+    crop_prob: float = 0.1
     max_epochs: int = 400
     seed: int = 1000
 
@@ -108,11 +122,13 @@ def _train(plan: DemoPlan, cohorts: dict, space_path: Path, run_dir: Path, minut
             "max_points": 3000,
         },
         "space": str(space_path),
-        "train": {"epochs": plan.max_epochs, "max_minutes": minutes, "early_stopping": 40, "monitor": "val_dice",
-                  "seed": 0, "deterministic": False},
+        "train": {"epochs": plan.max_epochs, "max_minutes": minutes, "early_stopping": None, "monitor": "val_dice",
+                  "seed": 0, "deterministic": False, "batch_size": plan.batch_size},
+        "model": {"dropout": plan.dropout},
+        "augment": {"elastic_prob": plan.elastic_prob, "crop_prob": plan.crop_prob},
         "loss": {"cap_weight": 2.0},
         "optim": {"lr": plan.lr},
-        "scheduler": {"patience": 8},
+        "scheduler": {"kind": "cosine", "warmup_steps": plan.warmup_steps},
     }
     resume = (run_dir / "last.pt").exists()
     return train(cfg, run_dir, resume=resume)
@@ -337,7 +353,8 @@ def _export(out: Path, dest: Path, m: dict) -> None:
     """Copy the trained model (weights-only payload), config, log and metrics to ``dest`` (e.g. pretrained/).
 
     Also measures the model on ``data_synthetic/ct`` and ``data_synthetic/mr`` and records
-    the per-case whole-heart Dice of S in ``metrics.json["data_synthetic"]``.
+    the per-case whole-heart Dice of S in ``metrics.json["data_synthetic"]``. ``dest`` is
+    replaced as a whole (atomically); a ``README.md`` already there is kept.
     """
     import torch
 
@@ -360,6 +377,8 @@ def _export(out: Path, dest: Path, m: dict) -> None:
             shutil.copyfile(out / "report.md", tmp / "report.md")
             shutil.copytree(out / "figures", tmp / "figures")
         atomic_write_json(tmp / "metrics.json", m)
+        if (dest / "README.md").is_file():  # hand-written documentation of the folder survives a re-export
+            shutil.copyfile(dest / "README.md", tmp / "README.md")
 
 
 def configure(p):

@@ -21,10 +21,10 @@ augment:
   rotation_deg: 5.0
   shear: 0.05
   translation: 0.05
-  elastic_prob: 0.5
+  elastic_prob: 0.2
   elastic_points: 8
   elastic_sigma: 0.03
-  crop_prob: 0.25
+  crop_prob: 0.1
   crop_start: [0.0, 0.3333]
   crop_end: [0.75, 1.0]
 space: /work/main/runs/demo/space.npz
@@ -32,7 +32,7 @@ model:
   input_size: 64
   in_channels: 1
   encoder_widths: [8, 16, 32, 64, 128]
-  dropout: 0.3
+  dropout: 0.0
   seg_head: true
   decoder_widths: [32, 16, 8, 4]
   deep_supervision: true
@@ -69,7 +69,8 @@ optim:
   betas: [0.9, 0.999]
   weight_decay: 0.0
   grad_clip: 10.0
-scheduler: {factor: 0.5, patience: 8, min_lr: 1.0e-05, threshold: 0.0001}
-train: {epochs: 400, batch_size: 1, early_stopping: 40, monitor: val_dice, seed: 0,
-  device: auto, num_threads: 2, deterministic: false, checkpoint_every: 0, val_dice: true,
-  max_steps: null, max_minutes: 14.0, find_unused_parameters: true}
+scheduler: {kind: cosine, warmup_steps: 20, factor: 0.5, patience: 5, min_lr: 1.0e-05,
+  threshold: 0.0001}
+train: {epochs: 400, batch_size: 2, early_stopping: null, monitor: val_dice, seed: 0,
+  device: auto, num_threads: 2, channels_last: true, deterministic: false, checkpoint_every: 0,
+  val_dice: true, max_steps: null, max_minutes: 15.0, find_unused_parameters: true}

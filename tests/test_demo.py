@@ -24,7 +24,11 @@ def test_demo_fast(tmp_path, capsys):
 
     out = tmp_path / "demo"
     plan = DemoPlan.fast()
-    rc, stdout, err = H.cli(["demo", "--fast", "--out", out, "--train-minutes", "0.05"], capsys)
+    export = tmp_path / "pretrained"
+    export.mkdir()
+    (export / "README.md").write_text("kept")
+    (export / "stale.txt").write_text("dropped")
+    rc, stdout, err = H.cli(["demo", "--fast", "--out", out, "--train-minutes", "0.05", "--export", export], capsys)
     assert rc == 0, err
     assert re.search(r"CT: whole-heart Dice of S \d\.\d{4}", stdout) and "report: " in stdout, stdout
 
@@ -58,3 +62,11 @@ def test_demo_fast(tmp_path, capsys):
     assert H.bbox_iou(P, T) > 0.5
     assert set(np.unique(mesh.point_data["RegionId"])) == set(range(1, 8))
     assert {"Face_ID", "Side_ID"} <= set(mesh.cell_data.keys())
+
+    # --export: the folder is replaced (its README kept) by the model, config, log, report and metrics
+    assert (export / "README.md").read_text() == "kept" and not (export / "stale.txt").exists()
+    for f in ("model.pt", "config.yaml", "log.csv", "metrics.json", "report.md"):
+        assert (export / f).is_file(), f
+    em = json.loads((export / "metrics.json").read_text())
+    assert em["ct"] == m["ct"] and len(em["data_synthetic"]) == 12
+    assert all(0.0 <= v <= 1.0 for v in em["data_synthetic"].values())

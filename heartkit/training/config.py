@@ -139,6 +139,11 @@ def resolve_config(cfg) -> dict:
         raise InputError(f"train.monitor: expected val_loss, val_dice or train_loss, got {t['monitor']!r}")
     if not float(cfg["optim"]["lr"]) > 0:
         raise InputError(f"optim.lr: must be positive, got {cfg['optim']['lr']}")
+    if cfg["scheduler"]["kind"] not in ("plateau", "cosine"):
+        raise InputError(f"scheduler.kind: expected plateau or cosine, got {cfg['scheduler']['kind']!r}")
+    w = cfg["scheduler"]["warmup_steps"]
+    if not isinstance(w, int) or w < 0:
+        raise InputError(f"scheduler.warmup_steps: expected an integer >= 0, got {w!r}")
     if not 0 < float(cfg["scheduler"]["factor"]) < 1:
         raise InputError(f"scheduler.factor: must be in (0, 1), got {cfg['scheduler']['factor']}")
     return cfg

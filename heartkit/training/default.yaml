@@ -74,9 +74,13 @@ optim:
   weight_decay: 0.0
   grad_clip: 10.0             # max gradient norm; null = no clipping
 
-scheduler:                    # ReduceLROnPlateau on the monitored value
-  factor: 0.5                 # halve ...
-  patience: 5                 # ... after this many epochs without improvement
+scheduler:
+  kind: plateau               # plateau: ReduceLROnPlateau on the monitored value, checked each epoch;
+                              # cosine: per-step cosine decay to min_lr over the budget (max_steps,
+                              # max_minutes or epochs, whichever runs out first; heartkit/training/schedule.py)
+  warmup_steps: 0             # cosine: linear warm-up over this many optimiser steps
+  factor: 0.5                 # plateau: halve ...
+  patience: 5                 # plateau: ... after this many epochs without improvement
   min_lr: 1.0e-5
   threshold: 1.0e-4           # relative improvement that counts (for the schedule and early stopping)
 
@@ -88,6 +92,7 @@ train:
   seed: 0                     # model init, sample order, augmentation, dropout
   device: auto                # auto (CUDA when present) | cpu | cuda | cuda:N
   num_threads: 2              # torch intra-op threads (per process: divided among local processes)
+  channels_last: true         # CPU: channels-last 3D tensors for the CNN (oneDNN convolutions, ~1.2-1.4x faster steps)
   deterministic: true         # torch.use_deterministic_algorithms (bitwise-reproducible resume on CPU)
   checkpoint_every: 0         # also checkpoint every N optimiser steps (0 = at epoch ends only)
   val_dice: true              # whole-heart Dice of the last block's S on the validation cases

@@ -1,4 +1,4 @@
-"""The training loop: data, model, loss, Adam + ReduceLROnPlateau, validation, early stopping, checkpoints.
+"""The training loop: data, model, loss, Adam + a learning-rate schedule (plateau or cosine), validation, early stopping, checkpoints.
 
 Reproducibility: the model is initialised from ``train.seed``; the sample order of
 epoch ``e`` is a permutation drawn from ``(seed, e)`` (:class:`~torch.utils.data.DistributedSampler`,
@@ -29,6 +29,7 @@ from ..errors import HeartkitError, InputError, MismatchError, OutputExistsError
 from . import ddp
 from .checkpoint import load_training_checkpoint, save_training_checkpoint, set_rng_state
 from .config import resolve_config, save_config
+from .schedule import make_scheduler
 
 log = get_logger(__name__)
 
@@ -204,6 +205,9 @@ class _Run:
         _seed_everything(self.seed)
         self.model = (model_fn or _default_model)(cfg["model"], self.space, info.device)
         self.model.to(info.device)
+        self.channels_last = bool(t.get("channels_last")) and info.device.type == "cpu"
+        if self.channels_last:  # oneDNN's 3D convolutions (and their backward) are much faster channels-last on CPU
+            self.model.to(memory_format=torch.channels_last_3d)
         self.loss_fn = loss_fn or _default_loss(cfg["loss"], self.space, info.device)
         if info.distributed:
             from torch.nn.parallel import DistributedDataParallel as DDP
@@ -222,9 +226,8 @@ class _Run:
         if self.monitor == "val_dice" and not t["val_dice"]:
             raise InputError("train.monitor: val_dice needs train.val_dice: true")
         self.mode = "max" if self.monitor == "val_dice" else "min"
-        self.sched = torch.optim.lr_scheduler.ReduceLROnPlateau(
-            self.opt, mode=self.mode, factor=float(s["factor"]), patience=int(s["patience"]),
-            threshold=float(s["threshold"]), min_lr=float(s["min_lr"]))
+        per_epoch = math.ceil(len(self.sampler) / int(t["batch_size"]))
+        self.sched = make_scheduler(self.opt, s, t, self.mode, per_epoch)
         self.dice = _dice_fn() if t["val_dice"] else None
         tpl = self.space.template
         self.faces, self.vregion = tpl.faces, tpl.region
@@ -269,10 +272,15 @@ class _Run:
         log.info("resumed from %s at epoch %d, batch %d, step %d", path, self.state["epoch"], self.state["batch"], self.state["step"])
 
     # ---------------------------------------------------------------- steps
+    def _image(self, batch: dict) -> torch.Tensor:
+        x = batch["image"]
+        return x.contiguous(memory_format=torch.channels_last_3d) if self.channels_last else x
+
     def _step(self, batch: dict) -> tuple[float, dict]:
         self.net.train()
         torch.manual_seed(step_seed(self.seed, 1, self.state["step"], self.info.rank))
-        out = _call_model(self.net, batch["image"], None)
+        self.sched.before_step(self.state["step"], self.state["elapsed"])
+        out = _call_model(self.net, self._image(batch), None)
         loss, terms = self.loss_fn(out, batch)
         finite = bool(torch.isfinite(loss).item())
         if self.info.distributed:
@@ -303,7 +311,7 @@ class _Run:
         for i in idx:
             sample = self.val_ds[i]
             batch = _to_device(collate([sample]), self.info.device)
-            out = _call_model(self.model, batch["image"], True if has_seg else None)
+            out = _call_model(self.model, self._image(batch), True if has_seg else None)
             loss, terms = self.loss_fn(out, batch)
             vals = {"val_loss": float(loss), **{f"val_{k}": float(v) for k, v in terms.items()}}
             if self.dice is not None:
@@ -335,7 +343,7 @@ class _Run:
         value = row[key]
         if value is None or not math.isfinite(value):
             value = float("inf") if self.mode == "min" else float("-inf")
-        self.sched.step(value)
+        self.sched.epoch_end(value)
         thr = float(self.cfg["scheduler"]["threshold"])  # the same relative threshold as the LR schedule
         if st["best"] is None or not math.isfinite(st["best"]):
             better = math.isfinite(value) or st["best"] is None

@@ -199,11 +199,15 @@ cells = [
 
     ## 4 · A short training run, plotted while it runs
 
-    `heartkit.training.train(config, run_dir)` runs Adam with a plateau schedule, validation each epoch, early
+    `heartkit.training.train(config, run_dir)` runs Adam with a learning-rate schedule (`scheduler.kind`: a
+    plateau schedule by default; the demo decays the rate along a cosine over its time budget,
+    $\eta(p) = \eta_{\min} + (\eta_0 - \eta_{\min})\,\tfrac{1}{2}(1 + \cos \pi p)$ with $p$ the fraction of the
+    budget spent), validation each epoch, early
     stopping and atomic checkpoints, and writes `log.csv` and `loss_curve.png` at each epoch's end. Here a
     **smaller** network (half the default widths or less: 0.24 M parameters instead of 1.9 M) trains on a couple of CT cases in a background thread,
     while this cell redraws the curves from `log.csv` each time a new epoch lands. The default config
-    (`heartkit/training/default.yaml`, what `make demo` uses) is the same call with more data and minutes.
+    (`heartkit/training/default.yaml`; `make demo` overrides a few values, listed in `heartkit.demo.DemoPlan`) is the
+    same call with more data and minutes.
     """),
     code(MODEL),
     code(TINY_CONFIG),
@@ -316,8 +320,8 @@ cells = [
     """),
     md(r"""
     A few steps on two cases only shows that the pieces fit and the loss goes down: the meshes of such a run
-    are still close to the template. Real training needs many cases and many epochs (`make demo`: about 60
-    cases for 11 minutes on two cores).
+    are still close to the template. Real training needs many cases and many steps (`make demo`: 62
+    cases, batches of 2, for 15 minutes on two cores).
 
     ## 5 · The pretrained model
 
