@@ -18,7 +18,9 @@ import test_training_helpers as T
 @pytest.mark.skipif(T.loss_fn_or_none() is not None, reason="needs heartkit.losses")
 def test_two_processes_stay_in_sync(tmp_path):
     tr, va, sp = T.tiny_setup(tmp_path, n_train=4, n_val=1)
-    cfg = T.tiny_config(tr, va, sp, epochs=2, num_threads=2)
+    cfg = T.tiny_config(tr, va, sp, epochs=2, num_threads=2, max_minutes=0.5)
+    # the cosine schedule reads the run's clock each step: every rank must use the same one (rank 0's)
+    cfg["scheduler"] = {"kind": "cosine", "min_lr": 1e-5}
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg))
     out = tmp_path / "run"
     env = dict(os.environ, HEARTKIT_NO_PROGRESS="1", OMP_NUM_THREADS="1")

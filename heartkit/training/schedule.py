@@ -10,7 +10,8 @@ step from how much of the run's budget is spent::
 so a run bounded by wall-clock time (``train.max_minutes``) still ends at ``min_lr``:
 most of the accuracy a short CPU run gets comes in that last low-rate stretch.
 Elapsed time makes a minutes-bounded cosine run depend on the machine's speed; a
-steps-bounded one is exactly reproducible (and resumes exactly).
+steps-bounded one is exactly reproducible (and resumes exactly). Under torchrun every
+process uses rank 0's clock, so all ranks set the same rate.
 """
 
 from __future__ import annotations

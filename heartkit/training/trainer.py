@@ -443,12 +443,13 @@ class _Run:
         return self.summary(interrupted)
 
     def _out_of_time(self) -> bool:
-        """True once the run's training time (all processes agree: rank 0 decides) passes train.max_minutes."""
+        """True once the run's training time passes train.max_minutes (every process takes rank 0's time)."""
         m = self.t.get("max_minutes")
         if not m:
             return False
-        over = self.state["elapsed"] >= float(m) * 60.0
-        return bool(ddp.broadcast_object(over, self.info)) if self.info.world > 1 else over
+        if self.info.world > 1:  # one clock, rank 0's: the budget and the cosine schedule's rate agree on every rank
+            self.state["elapsed"] = float(ddp.broadcast_object(self.state["elapsed"], self.info))
+        return self.state["elapsed"] >= float(m) * 60.0
 
     def summary(self, interrupted: bool) -> dict:
         st = self.state
