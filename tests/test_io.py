@@ -25,3 +25,16 @@ def test_nifti_roundtrip_and_truncated(tmp_path):
     (tmp_path / "t.nii.gz").write_bytes(raw[: len(raw) // 2])
     with pytest.raises(FileFormatError, match="t.nii.gz"):
         read_nifti(tmp_path / "t.nii.gz")
+
+
+def test_check_output_file_refuses_before_work(tmp_path):
+    from heartkit.errors import InputError, OutputExistsError
+    from heartkit.io.atomic import check_output_file
+
+    assert check_output_file(tmp_path / "a.vtp", ".vtp") == tmp_path / "a.vtp"
+    with pytest.raises(InputError, match=r"--out: expected a \.vtp file"):
+        check_output_file(tmp_path / "a.npz", ".vtp")
+    (tmp_path / "a.vtp").write_text("x")
+    with pytest.raises(OutputExistsError, match="pass --overwrite"):
+        check_output_file(tmp_path / "a.vtp", ".vtp")
+    assert check_output_file(tmp_path / "a.vtp", ".vtp", overwrite=True).read_text() == "x"

@@ -15,6 +15,29 @@ import tempfile
 from pathlib import Path
 
 
+def check_output_file(path, suffix: str, overwrite: bool = False, name: str = "--out") -> Path:
+    """Refuse an output file before any work is done: wrong suffix, or already there without ``overwrite``.
+
+    Args:
+        path: the output file.
+        suffix: the suffix it must have (e.g. ``".vtp"``).
+        overwrite: allow replacing an existing file.
+        name: how errors name the argument.
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+    Raises:
+        InputError: wrong suffix.  OutputExistsError: exists and not ``overwrite``.
+    """
+    from ..errors import InputError, OutputExistsError
+
+    out = Path(path)
+    if out.suffix != suffix:
+        raise InputError(f"{name}: expected a {suffix} file, got {out}")
+    if out.exists() and not overwrite:
+        raise OutputExistsError(f"{name}: {out} already exists (pass --overwrite to replace it)")
+    return out
+
+
 @contextlib.contextmanager
 def atomic_path(path, suffix: str | None = None):
     """Yield a temporary path next to ``path``; on success move it onto ``path``.

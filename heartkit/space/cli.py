@@ -15,9 +15,9 @@ space file instead of building one.
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
-from ..errors import InputError, OutputExistsError
+from ..errors import InputError
+from ..io.atomic import check_output_file
 
 
 def configure(p) -> None:
@@ -48,11 +48,7 @@ def run(args) -> int:
     from .build import build_space, read_any_template, swap_template
     from .container import DeformationSpace
 
-    out = Path(args.out)
-    if out.suffix != ".npz":
-        raise InputError(f"--out: expected a .npz file, got {out}")
-    if out.exists() and not args.overwrite:
-        raise OutputExistsError(f"--out: {out} already exists (pass --overwrite to replace it)")
+    out = check_output_file(args.out, ".npz", args.overwrite)
     if args.space and not args.onto:
         raise InputError("--space: only used with --onto")
     t0 = time.perf_counter()

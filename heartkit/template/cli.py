@@ -16,7 +16,8 @@ import json
 import time
 from pathlib import Path
 
-from ..errors import FileFormatError, InputError, OutputExistsError
+from ..errors import FileFormatError, InputError
+from ..io.atomic import check_output_file
 
 
 def configure(p) -> None:
@@ -63,11 +64,7 @@ def run(args) -> int:
     from .caps import cap_report
     from .core import write_template
 
-    out = Path(args.out)
-    if out.suffix != ".vtp":
-        raise InputError(f"--out: expected a .vtp file, got {out}")
-    if out.exists() and not args.overwrite:
-        raise OutputExistsError(f"--out: {out} already exists (pass --overwrite to replace it)")
+    out = check_output_file(args.out, ".vtp", args.overwrite)
     caps, source = None, None
     if args.caps and args.no_caps:
         raise InputError("--caps: cannot be combined with --no-caps")
