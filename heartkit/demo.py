@@ -41,12 +41,17 @@ class DemoPlan:
     """
 
     size: int = 64
-    train_ct: int = 36
-    train_mr: int = 18
-    train_crop: int = 8
-    val: int = 4
+    train_ct: int = 40
+    train_mr: int = 24
+    train_crop: int = 10
+    val_ct: int = 8
+    val_mr: int = 4
+    val_4d: int = 2
+    val_4d_phases: int = 4
     test_ct: int = 8
     test_mr: int = 8
+    test_4d: int = 3
+    test_4d_phases: int = 10
     train_minutes: float = 15.0
     lr: float = 3e-3
     batch_size: int = 2
@@ -63,35 +68,51 @@ class DemoPlan:
 
     @classmethod
     def fast(cls) -> "DemoPlan":
-        return cls(size=32, train_ct=3, train_mr=2, train_crop=1, val=1, test_ct=2, test_mr=1, train_minutes=0.3, max_epochs=2)
+        return cls(size=32, train_ct=3, train_mr=2, train_crop=1, val_ct=1, val_mr=1, val_4d=1, val_4d_phases=2,
+                   test_ct=2, test_mr=1, test_4d=1, test_4d_phases=3, train_minutes=0.3, max_epochs=2)
+
+
+#: the demo's splits: name -> (modality, seed offset from ``DemoPlan.seed``, crop, 4D); seeds never overlap
+SPLITS = {
+    "train_ct": ("ct", 0, False, False),
+    "train_mr": ("mr", 1000, False, False),
+    "train_crop": ("ct", 2000, True, False),
+    "val_ct": ("ct", 3000, False, False),
+    "val_mr": ("mr", 3500, False, False),
+    "val_4d": ("ct", 3800, False, True),
+    "test_ct": ("ct", 4000, False, False),
+    "test_mr": ("mr", 5000, False, False),
+    "test_4d": ("ct", 6000, False, True),
+}
+#: the validation splits (model selection) and the held-out static test splits
+VAL_SPLITS = ("val_ct", "val_mr", "val_4d")
+STATIC_TEST = ("test_ct", "test_mr")
 
 
 def _cohorts(plan: DemoPlan, data: Path) -> dict[str, Path]:
-    """Write (or reuse) the demo's cohorts. Seeds never overlap between splits."""
+    """Write (or reuse) the demo's cohorts. Seeds never overlap between splits.
+
+    Every static cohort draws each subject's cardiac phase from its seed (``phase="random"``),
+    so training, validation and test cover the whole cycle; the 4D splits are 10-phase
+    (test) and 4-phase (validation) series.
+    """
     from .phantom.cohort import write_cohort
 
-    s = plan.seed
-    specs = {
-        "train_ct": dict(n=plan.train_ct, modality="ct", seed=s, crop=False),
-        "train_mr": dict(n=plan.train_mr, modality="mr", seed=s + 1000, crop=False),
-        "train_crop": dict(n=plan.train_crop, modality="ct", seed=s + 2000, crop=True),
-        "val": dict(n=plan.val, modality="ct", seed=s + 3000, crop=False),
-        "test_ct": dict(n=plan.test_ct, modality="ct", seed=s + 4000, crop=False),
-        "test_mr": dict(n=plan.test_mr, modality="mr", seed=s + 5000, crop=False),
-    }
     out = {}
-    for name, kw in specs.items():
+    for name, (modality, offset, crop, is4d) in SPLITS.items():
+        n = getattr(plan, name)
         folder = data / name
-        if kw["n"] <= 0:
+        if n <= 0:
             continue
+        kw = dict(n=n, modality=modality, seed=plan.seed + offset, crop=crop, size=plan.size, variant="wh")
+        kw.update(phases=getattr(plan, f"{name}_phases")) if is4d else kw.update(phase="random")
         if not (folder / "manifest.json").exists():
             if folder.exists():
                 shutil.rmtree(folder)
-            log.info("demo: generating %s (%d subjects at %d^3)", name, kw["n"], plan.size)
-            write_cohort(folder, size=plan.size, variant="wh", **kw)
+            log.info("demo: generating %s (%d subjects at %d^3)", name, n, plan.size)
+            write_cohort(folder, workers=2, **kw)
         out[name] = folder
     return out
-
 
 
 def _space(out: Path):
@@ -117,7 +138,7 @@ def _train(plan: DemoPlan, cohorts: dict, space_path: Path, run_dir: Path, minut
     cfg = {
         "data": {
             "train": [str(cohorts[k]) for k in ("train_ct", "train_mr", "train_crop") if k in cohorts],
-            "val": str(cohorts["val"]) if "val" in cohorts else None,
+            "val": [str(cohorts[k]) for k in VAL_SPLITS if k in cohorts] or None,
             "size": plan.size,
             "max_points": 3000,
         },
@@ -140,7 +161,7 @@ def _predict(plan: DemoPlan, cohorts: dict, run_dir: Path, space, pred_dir: Path
 
     pred = Predictor.from_checkpoint(run_dir / "best.pt", space=space)
     times = {}
-    for split in ("test_ct", "test_mr"):
+    for split in STATIC_TEST:
         if split not in cohorts:
             continue
         times[split] = []
@@ -149,6 +170,12 @@ def _predict(plan: DemoPlan, cohorts: dict, run_dir: Path, space, pred_dir: Path
             p = pred.predict_file(c / "image.nii.gz")
             p.write(pred_dir / split / c.name)
             times[split].append(p.seconds)
+    if "test_4d" in cohorts:  # whole series, every phase with the same template (vertex ids follow the cycle)
+        times["test_4d"] = []
+        for series in sorted(p for p in cohorts["test_4d"].iterdir() if (p / "phase_00").is_dir()):
+            for t, p in enumerate(pred.predict_series(series)):
+                p.write(pred_dir / "test_4d" / series.name / f"phase_{t:02d}")
+                times["test_4d"].append(p.seconds)
     return times
 
 
@@ -156,7 +183,7 @@ def _evaluate(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict:
     from .metrics.evaluate import evaluate_dirs, summary_dict, write_results
 
     out = {}
-    for split in ("test_ct", "test_mr"):
+    for split in STATIC_TEST:
         if split not in cohorts:
             continue
         rows = (evaluate_dirs(pred_dir / split, cohorts[split], blocks=(1, 2, 3), kinds=("S",))
@@ -164,6 +191,17 @@ def _evaluate(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict:
         write_results(rows, eval_dir / split, overwrite=True)
         out[split] = {"rows": rows, "summary": summary_dict(rows)}
     return out
+
+
+def _evaluate_motion(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict | None:
+    """Volumes over the cycle on the held-out 4D series: per-phase chamber volumes, EF error, figures."""
+    from .metrics import evaluate_series_dirs, summarize_series, write_motion
+
+    if "test_4d" not in cohorts:
+        return None
+    res = evaluate_series_dirs(pred_dir / "test_4d", cohorts["test_4d"], blocks=(-1,), kinds=("S",))
+    paths = write_motion(res, eval_dir / "test_4d")
+    return {"results": res, "summary": summarize_series(res), "figures": [p for p in paths if p.suffix == ".png"]}
 
 
 def _template_reference(space) -> dict:
@@ -217,8 +255,43 @@ def _metrics_json(ev: dict, times: dict, summary: dict, t_demo: float, ref: dict
     return m
 
 
+def _motion_json(motion: dict) -> dict:
+    """``metrics["motion"]``: the summary over the held-out series plus one row per series."""
+    sm = motion["summary"]
+    rows = []
+    for r in motion["results"]:
+        rows.append({"series": r["series"], "lv_ef_truth": r["ef"]["LV"]["truth"], "lv_ef_pred": r["ef"]["LV"]["pred"],
+                     "lv_ef_abs_error_pts": r["ef"]["LV"]["abs_error_pts"],
+                     "rv_ef_abs_error_pts": r["ef"]["RV"]["abs_error_pts"],
+                     "lv_volume_rel_error": r["lv_volume_rel_error"],
+                     "volumes_ml": r["volumes_ml"]})
+    return {"ef_abs_error_pts": sm["ef_abs_error_pts"], "lv_volume_rel_error": sm["lv_volume_rel_error"],
+            "n_series": sm["n_series"], "ef_abs_error_pts_by_chamber": sm["ef_abs_error_pts_by_chamber"],
+            "volume_rel_error_by_chamber": sm["volume_rel_error_by_chamber"],
+            "truth": "label volumes of the phantom (voxel count x voxel volume)", "series": rows}
+
+
+def _motion_report(out: Path, motion: dict | None) -> str:
+    if motion is None:
+        return ""
+    sm = motion["summary"]
+    L = ["## The cardiac cycle (held-out 4D series, last block, S)", "",
+         f"Mean |LV EF error| **{sm['ef_abs_error_pts']:.1f} points**, mean LV volume error over phases and series "
+         f"**{100 * sm['lv_volume_rel_error']:.1f}%** ({sm['n_series']} series; truth: the phantom's label volumes).", "",
+         "| series | LV EF truth | LV EF predicted | |error| (pts) | RV |error| (pts) | LV volume error |", "|---|---|---|---|---|---|"]
+    for r in motion["results"]:
+        L.append(f"| {r['series']} | {100 * r['ef']['LV']['truth']:.1f} | {100 * r['ef']['LV']['pred']:.1f} | "
+                 f"{r['ef']['LV']['abs_error_pts']:.1f} | {r['ef']['RV']['abs_error_pts']:.1f} | "
+                 f"{100 * r['lv_volume_rel_error']:.1f}% |")
+    L.append("")
+    for f in motion["figures"]:
+        L += [f"![volume curves]({Path(f).relative_to(out).as_posix()})", ""]
+    return "\n".join(L) + "\n"
+
+
 def _figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space) -> dict:
     """Slice overlays of predicted contours and 3D renders (prediction beside truth) for one CT and one MR case."""
+    from .frames import reorient
     from .io.mesh import read_mesh
     from .io.nifti import read_nifti
     from .metrics.voxelize import mesh_to_labels
@@ -229,12 +302,13 @@ def _figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space)
     if (run_dir / "loss_curve.png").exists():
         shutil.copyfile(run_dir / "loss_curve.png", fig_dir / "loss_curve.png")
         figs["loss"] = "figures/loss_curve.png"
-    for split in ("test_ct", "test_mr"):
+    for split in STATIC_TEST:
         if split not in cohorts:
             continue
         case = sorted(p for p in cohorts[split].iterdir() if (p / "image.nii.gz").exists())[0]
-        img, aff = read_nifti(case / "image.nii.gz", dtype=np.float32)
+        img, aff0 = read_nifti(case / "image.nii.gz", dtype=np.float32)
         lab, _ = read_nifti(case / "label.nii.gz")
+        (img, lab), aff = reorient([img, lab], aff0, "RAS")  # the figure's axial slices are RAS k-slices
         mesh = read_mesh(pred_dir / split / case.name / "mesh_S_block3.vtp")
         F = np.asarray(mesh.faces).reshape(-1, 4)[:, 1:]
         pl = mesh_to_labels(np.asarray(mesh.points), F, np.asarray(mesh.point_data["RegionId"]), lab.shape, aff)
@@ -296,8 +370,8 @@ def run_demo(out="runs/demo", plan: DemoPlan | None = None, fresh: bool = False,
     for sub in ("data", "figures", "predictions"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     log.warning("demo: 1/5 cohorts")
-    reused = [s for s, f in (("data", out / "data" / "test_mr" / "manifest.json"), ("training", out / "train" / "summary.json"))
-              if f.exists()]
+    data_done = all((out / "data" / k / "manifest.json").exists() for k in SPLITS if getattr(plan, k) > 0)
+    reused = (["data"] if data_done else []) + (["training"] if (out / "train" / "summary.json").exists() else [])
     cohorts = _cohorts(plan, out / "data")
     from .phantom.preview import preview
 
@@ -311,13 +385,16 @@ def run_demo(out="runs/demo", plan: DemoPlan | None = None, fresh: bool = False,
     pred_dir = out / "predictions"
     times = _predict(plan, cohorts, out / "train", space, pred_dir)
     ev = _evaluate(cohorts, pred_dir, out / "evaluation")
+    motion = _evaluate_motion(cohorts, pred_dir, out / "evaluation")
     figs = _figures(cohorts, pred_dir, out / "figures", out / "train", space)
     log.warning("demo: 5/5 report")
     m = _metrics_json(ev, times, summary, time.perf_counter() - t0, _template_reference(space))
+    if motion is not None:
+        m["motion"] = _motion_json(motion)
     m["demo_seconds"] = time.perf_counter() - t0
     m["reused_stages"] = reused  # stages found done in --out (their time is not in demo_seconds)
     atomic_write_json(out / "metrics.json", m)
-    atomic_write_bytes(out / "report.md", _report(out, m, ev, figs, plan, summary).encode())
+    atomic_write_bytes(out / "report.md", (_report(out, m, ev, figs, plan, summary) + _motion_report(out, motion)).encode())
     if export:
         _export(out, Path(export), m)
     return m

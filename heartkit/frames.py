@@ -204,3 +204,23 @@ def grid_to_sample(g):
     Works on numpy arrays and torch tensors of shape ``(..., 3)``.
     """
     return g[..., [2, 1, 0]] if isinstance(g, np.ndarray) else g.flip(-1)
+
+
+def reorient(arrays, affine, axcodes: str = "RAS") -> tuple[list, np.ndarray]:
+    """Store voxel arrays in another axis order (flips and permutations only, nibabel's orientation tools).
+
+    Args:
+        arrays: list of 3D arrays ``(I, J, K)`` on the voxel grid of ``affine``.
+        affine: ``(4, 4)`` voxel -> world mm (RAS+), close to axis-aligned.
+        axcodes: three letters naming where ``+i, +j, +k`` point, e.g. ``"RAS"`` or ``"LPS"``.
+    Returns:
+        ``(arrays, affine)`` in the new voxel order; every voxel keeps its world position.
+    """
+    import nibabel.orientations as no
+
+    A = _affine(affine)
+    tr = no.ornt_transform(no.io_orientation(A), no.axcodes2ornt(tuple(axcodes)))
+    shape = np.asarray(arrays[0]).shape
+    out = [np.ascontiguousarray(no.apply_orientation(np.asarray(a), tr)) for a in arrays]
+    return out, A @ no.inv_ornt_aff(tr, shape)
+

@@ -47,9 +47,28 @@ def test_demo_fast(tmp_path, capsys):
     assert 0 < m["train_seconds"] < m["demo_seconds"]
     assert 0 < m["inference_seconds_per_volume"] < m["demo_seconds"]
 
+    # the cycle: held-out 4D series, per-phase volumes against the phantom's, EF error and volume error
+    mo = m["motion"]
+    assert mo["n_series"] == plan.test_4d and len(mo["series"]) == plan.test_4d
+    assert mo["ef_abs_error_pts"] == pytest.approx(np.mean([r["lv_ef_abs_error_pts"] for r in mo["series"]]))
+    for r in mo["series"]:
+        assert len(r["volumes_ml"]["truth"]["LV"]) == plan.test_4d_phases == len(r["volumes_ml"]["pred"]["LV"])
+        tv = np.array(r["volumes_ml"]["truth"]["LV"])
+        assert r["lv_ef_truth"] == pytest.approx(1 - tv.min() / tv.max())
+        pv = np.array(r["volumes_ml"]["pred"]["LV"])
+        assert r["lv_volume_rel_error"] == pytest.approx(np.mean(np.abs(pv - tv) / tv))
+    assert (out / "predictions" / "test_4d").is_dir()
+    # validation: CT, MR and 4D splits, none of whose seeds any test split uses
+    seeds = {k: set(json.loads((out / "data" / k / "manifest.json").read_text())["seeds"])
+             for k in ("train_ct", "train_mr", "train_crop", "val_ct", "val_mr", "val_4d", "test_ct", "test_mr", "test_4d")}
+    for t in ("test_ct", "test_mr", "test_4d"):
+        for k in seeds:
+            assert k == t or not (seeds[t] & seeds[k]), (t, k)
+
     report = (out / "report.md").read_text()
+    assert "EF error" in report
     figs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
-    assert len(figs) >= 5, figs  # loss curve, contours and renders of a CT and an MR case
+    assert len(figs) >= 6, figs  # loss curve, contours and renders of a CT and an MR case, volume curves
     for f in figs:
         p = out / f
         assert p.is_file() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f

@@ -15,8 +15,11 @@ def test_notebook_01_runs():
     outs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
     assert not [o for o in outs if o.get("output_type") == "error"]
     text = "\n".join(o.get("text", "") for o in outs)
-    ef = float(re.search(r"LV EF measured = ([0-9.]+)", text).group(1))
-    assert 0.55 <= ef <= 0.65
+    m = re.search(r"LV EF measured = ([0-9.]+) \(drawn ([0-9.]+)\)", text)
+    assert abs(float(m.group(1)) - float(m.group(2))) < 0.06  # the labels follow the drawn cycle
+    m = re.search(r"LV end-diastolic (\d+)-(\d+) mL, end-systolic (\d+)-(\d+) mL", text)
+    assert int(m.group(1)) < 110 and int(m.group(2)) > 200 and int(m.group(3)) < 45  # a population, not one heart
+    assert "axis codes" in text
     assert "same labels: True" in text
     pictures = sum("image/png" in o.get("data", {}) for o in outs)
-    assert pictures >= 7  # slices, 3D view, sliders' first view, CT/MR, cycle plot, crops, caps
+    assert pictures >= 9  # slices, 3D view, sliders' first view, CT/MR, cycle plot, crops, caps, population, scanner

@@ -1,10 +1,9 @@
-"""Phantom anatomy: labels, connectivity, volumes, orientation (METHOD.md section 8).
+"""Phantom anatomy: labels, connectivity, volumes, orientation (docs/population.md).
 
-Ranges enforced (mL, labels at end-diastole unless stated; LA/RA include their vein stubs in variant "wh"):
-    LV 120-160, LV at end-systole 45-65, Myo 110-140, RV 130-180, LA 55-90, RA 60-110  (METHOD.md section 8)
-    Ao 30-100, PA 15-60 (the labelled vessel segments; not given by METHOD)
-50 seeds at 48^3 (labels only, the fast path; volumes there agree with 64^3 to about 1%),
-4 seeds at 64^3, and full subjects for orientation and caps.
+Volumes: each chamber's label volume is the population draw's volume at that phase (LV and RV:
+``EDV * ventricle_ratio``; atria: ``min * atrium_ratio``, their vein stubs add a few mL), the
+myocardium holds the drawn LV mass at 1.05 g/mL. 50 seeds at 48^3 at end-diastole and
+end-systole (labels only, the fast path), 4 seeds at 64^3, full subjects for orientation and caps.
 """
 
 from __future__ import annotations
@@ -15,12 +14,12 @@ from scipy import ndimage
 
 from heartkit.labels import STRUCTURES
 from heartkit.phantom import generate_subject, reference_subject
-from heartkit.phantom.params import sample_params
+from heartkit.phantom import motion
+from heartkit.phantom.params import POPULATION, Z_MAX, sample_params
 from heartkit.phantom.subject import generate_labels
 
-RANGES_ML = {"LV": (120, 160), "Myo": (110, 140), "RV": (130, 180), "LA": (55, 90), "RA": (60, 110),
-             "Ao": (30, 100), "PA": (15, 60)}
-LV_ES_ML = (45, 65)
+#: labelled vessel segments (mL): not given by the population, our own bounds
+VESSELS_ML = {"Ao": (15, 170), "PA": (8, 100)}
 SEEDS = range(50)
 
 
@@ -33,20 +32,40 @@ def _components(labels, l):
     return ndimage.label(labels == l)[1]
 
 
+def _targets(p, phase):
+    """The drawn volume of each chamber (mL) at ``phase``."""
+    A, M = p["anatomy"], p["motion"]
+    es = M["phase_es"]
+    return {"LV": A["lv_volume"] * motion.ventricle_ratio(phase, es, M["lv_ef"]),
+            "RV": A["rv_volume"] * motion.ventricle_ratio(phase, es, M["rv_ef"]),
+            "LA": A["la_volume"] * motion.atrium_ratio(phase, es, M["la_fill"]),
+            "RA": A["ra_volume"] * motion.atrium_ratio(phase, es, M["ra_fill"]),
+            "Myo": A["lv_mass"] / 1.05}
+
+
 @pytest.fixture(scope="module")
 def cohort50():
-    return {s: generate_labels(s, size=48) for s in SEEDS}
+    out = {}
+    for s in SEEDS:
+        p = sample_params(s)
+        for ph in (0.0, p["motion"]["phase_es"]):
+            out[(s, ph)] = (p, *generate_labels(s, size=48, phase=ph))
+    return out
 
 
 def test_fifty_seeds_labels_components_volumes(cohort50):
     bad = []
-    for seed, (lab, aff) in cohort50.items():
+    for (seed, ph), (p, lab, aff) in cohort50.items():
         vols = _volumes(lab, aff)
         for l, name in STRUCTURES.items():
             n = _components(lab, l)
             if n != 1:
-                bad.append(f"seed {seed}: {name} has {n} components")
-            lo, hi = RANGES_ML[name]
+                bad.append(f"seed {seed} phase {ph:.2f}: {name} has {n} components")
+        for name, want in _targets(p, ph).items():
+            # 48^3 labels of a solved shape: within 12% + 4 mL (stubs, partial voxels)
+            if abs(vols[name] - want) > 0.12 * want + 4.0 + (6.0 if name in ("LA", "RA") else 0.0):
+                bad.append(f"seed {seed} phase {ph:.2f}: {name} {vols[name]:.1f} mL, drawn {want:.1f}")
+        for name, (lo, hi) in VESSELS_ML.items():
             if not lo <= vols[name] <= hi:
                 bad.append(f"seed {seed}: {name} {vols[name]:.1f} mL outside [{lo}, {hi}]")
         # the whole heart, vessel stubs included, lies inside the field of view
@@ -55,26 +74,47 @@ def test_fifty_seeds_labels_components_volumes(cohort50):
     assert not bad, "\n".join(bad)
 
 
+def test_population_follows_the_reference_tables():
+    """Sex-specific means within 3 standard errors, every value within the truncation."""
+    draws = [sample_params(s)["population"] for s in range(400)]
+    for sex in ("male", "female"):
+        ds = [d for d in draws if d["sex"] == sex]
+        assert 150 < len(ds) < 250
+        for name, spec in POPULATION.items():
+            mean, sd = spec[sex]
+            x = np.array([d[name] for d in ds])
+            assert abs(x.mean() - mean) < 3 * sd / np.sqrt(len(x)) + 0.02 * sd, (sex, name, x.mean(), mean)
+            assert 0.7 * sd < x.std() < 1.1 * sd, (sex, name, x.std(), sd)
+            assert np.all(np.abs(x - mean) <= Z_MAX * sd + 1e-9), (sex, name)
+    lv = np.array([d["lv_edv"] for d in draws])
+    bsa = np.array([d["bsa"] for d in draws])
+    assert np.corrcoef(lv, bsa)[0, 1] > 0.3  # big bodies, big hearts
+
+
 @pytest.mark.parametrize("seed", [0, 11, 29, 44])
 def test_volumes_at_64(seed):
+    p = sample_params(seed)
     lab, aff = generate_labels(seed, size=64)
     vols = _volumes(lab, aff)
-    for name, (lo, hi) in RANGES_ML.items():
-        assert lo <= vols[name] <= hi, (seed, name, vols[name])
+    for name, want in _targets(p, 0.0).items():
+        assert abs(vols[name] - want) < 0.08 * want + 3.0 + (5.0 if name in ("LA", "RA") else 0.0), (seed, name, vols[name], want)
 
 
 def test_subjects_vary(cohort50):
-    lv = np.array([_volumes(l, a)["LV"] for l, a in cohort50.values()])
-    rv = np.array([_volumes(l, a)["RV"] for l, a in cohort50.values()])
-    assert lv.std() > 3.0 and rv.std() > 4.0  # real variation, not one heart
+    lv = np.array([_volumes(l, a)["LV"] for (s, ph), (p, l, a) in cohort50.items() if ph == 0.0])
+    rv = np.array([_volumes(l, a)["RV"] for (s, ph), (p, l, a) in cohort50.items() if ph == 0.0])
+    assert lv.std() > 20.0 and rv.std() > 25.0  # a population, not one heart
+    assert lv.min() < 110 and lv.max() > 190
 
 
 def test_end_systole_volume_and_every_phase_present():
     for seed in (0, 17, 33):
-        es = sample_params(seed)["motion"]["phase_es"]
+        p = sample_params(seed)
+        es = p["motion"]["phase_es"]
         lab, aff = generate_labels(seed, size=48, phase=es)
         v = _volumes(lab, aff)
-        assert LV_ES_ML[0] <= v["LV"] <= LV_ES_ML[1], (seed, v["LV"])
+        want = p["population"]["lv_edv"] * (1 - p["population"]["lv_ef"])
+        assert abs(v["LV"] - want) < 0.12 * want + 4, (seed, v["LV"], want)
     rng = np.random.default_rng(0)
     for seed in range(12):  # a random phase each: every structure there, one piece
         ph = float(rng.uniform(0, 1))

@@ -26,8 +26,8 @@ def test_same_seed_bit_identical():
 
 
 def test_anatomy_independent_of_size_and_modality():
-    ct = generate_subject(6, size=40, modality="ct")
-    mr = generate_subject(6, size=56, modality="mr")
+    ct = generate_subject(6, size=40, modality="ct", scanner=False)
+    mr = generate_subject(6, size=56, modality="mr", scanner=False)
     assert ct.labels.shape == (40, 40, 40) and mr.labels.shape == (56, 56, 56)
     assert ct.caps == mr.caps and ct.params["anatomy"] == mr.params["anatomy"]
     for k in ct.volumes_ml:

@@ -3,9 +3,12 @@
 A *case* is a folder holding an image file (``image.nii.gz`` in the phantom
 layout), usually a label map (``label.nii.gz``), optionally ``truth.vtp`` (world
 mm surfaces with point ``RegionId`` and ``Normals``) and ``subject.json``. Flat
-layouts of ``<id>_image.nii.gz`` / ``<id>_label.nii.gz`` pairs work by passing
-patterns with one ``*``. 4D series (``phase_00/``, ``phase_01/`` ...) are found
-as one case per phase.
+layouts of ``<id>_image.nii.gz`` / ``<id>_label.nii.gz`` pairs in one folder (as
+labelled real scans come) are found by themselves when a folder holds no
+``image.nii.gz`` (or by passing patterns with one ``*``); such a case has no
+``truth.vtp``, so its ground truth comes from the label map (MMWHS raw label
+values are mapped). 4D series (``phase_00/``, ``phase_01/`` ...) are found as one
+case per phase.
 
 Each case is read once (clear errors naming the file), normalised (CT window /
 MR percentiles), its ground truth taken from ``truth.vtp`` or, when absent, from
@@ -58,7 +61,9 @@ def find_cases(root_or_paths, image_name: str = "image.nii.gz", label_name: str 
         root_or_paths: a folder (searched recursively), a case folder, an image file,
             or a list of those.
         image_name: the image file of a case folder, or a pattern with one ``*``
-            (``"*_image.nii.gz"``) whose ``*`` is the case id.
+            (``"*_image.nii.gz"``) whose ``*`` is the case id. A plain name that matches
+            nothing under a folder falls back to the flat layout ``*_`` + each name
+            (``<id>_image.nii.gz``, ``<id>_label.nii.gz``, ``<id>_truth.vtp`` ...).
         label_name, truth_name, subject_name: the matching files; with a pattern
             image name they may use the same ``*``.
     Returns:
@@ -69,41 +74,68 @@ def find_cases(root_or_paths, image_name: str = "image.nii.gz", label_name: str 
     roots = [root_or_paths] if isinstance(root_or_paths, (str, Path)) else list(root_or_paths)
     if not roots:
         raise InputError("root_or_paths: no folders or files given")
-    star = "*" in image_name
-    if star and image_name.count("*") != 1:
+    plain = "*" not in image_name
+    if not plain and image_name.count("*") != 1:
         raise InputError(f"image_name: a pattern needs exactly one '*', got {image_name!r}")
+    names = (image_name, label_name, truth_name, subject_name)
+    flat = tuple(n if "*" in n else f"*_{n}" for n in names)
     out: dict[Path, CaseFiles] = {}
     for r in roots:
         r = Path(r)
         if not r.exists():
             raise MissingFileError(f"{r}: no such file or folder")
-        if r.is_file():
-            images, base = [r], r.parent
-        elif not star and (r / image_name).is_file():
-            images, base = [r / image_name], r.parent  # r is itself a case folder
+        if plain and r.is_file() and r.name != image_name and r.name.endswith(f"_{image_name}"):
+            found = _cases_in(r, *flat)  # one flat-layout image file
         else:
-            images, base = sorted(r.rglob(image_name)), r
-        for img in images:
-            if img.name.startswith("."):
-                continue  # temporary files of atomic writes
-            if star:
-                pre, post = image_name.split("*")
-                ok = img.name.startswith(pre) and img.name.endswith(post) and len(img.name) >= len(pre) + len(post)
-                cid = img.name[len(pre): len(img.name) - len(post)] if ok else img.name
-                sub = lambda pat, d=img.parent, cid=cid: d / pat.replace("*", cid)  # noqa: E731
-                rel = img.parent.relative_to(base) / cid
-            else:
-                sub = lambda pat, d=img.parent: d / pat  # noqa: E731
-                rel = img.parent.relative_to(base)
-                if rel == Path("."):
-                    rel = Path(img.parent.name)
-            lab, tru, subj = sub(label_name), sub(truth_name), sub(subject_name)
-            out[img.resolve()] = CaseFiles(
-                rel.as_posix(), img, lab if lab.is_file() else None, tru if tru.is_file() else None, subj if subj.is_file() else None
-            )
+            found = _cases_in(r, *names)
+        if not found and r.is_dir() and plain:
+            found = _cases_in(r, *flat)  # the flat layout <id>_image.nii.gz, <id>_label.nii.gz
+        out.update(found)
     if not out:
-        raise MissingFileError(f"{', '.join(map(str, roots))}: no case found (no file matching {image_name!r})")
+        tried = f"{image_name!r} or {flat[0]!r}" if plain else repr(image_name)
+        raise MissingFileError(f"{', '.join(map(str, roots))}: no case found (no file matching {tried})")
     return sorted(out.values(), key=lambda c: c.name)
+
+
+def _sibling(image: Path, image_name: str, name: str) -> Path:
+    """The file ``name`` (plain or ``*`` pattern) of the case whose image is ``image``, e.g. for messages."""
+    if "*" in image_name:
+        pre, post = image_name.split("*")
+        return image.parent / name.replace("*", image.name[len(pre): len(image.name) - len(post)])
+    if image.name.endswith(image_name):
+        return image.parent / (image.name[: len(image.name) - len(image_name)] + name.replace("*", ""))
+    return image.parent / name
+
+
+def _cases_in(r: Path, image_name: str, label_name: str, truth_name: str, subject_name: str) -> dict[Path, CaseFiles]:
+    """The cases of one root of :func:`find_cases`, keyed by resolved image path."""
+    star = "*" in image_name
+    out: dict[Path, CaseFiles] = {}
+    if r.is_file():
+        images, base = [r], r.parent
+    elif not star and (r / image_name).is_file():
+        images, base = [r / image_name], r.parent  # r is itself a case folder
+    else:
+        images, base = sorted(r.rglob(image_name)), r
+    for img in images:
+        if img.name.startswith("."):
+            continue  # temporary files of atomic writes
+        if star:
+            pre, post = image_name.split("*")
+            ok = img.name.startswith(pre) and img.name.endswith(post) and len(img.name) >= len(pre) + len(post)
+            cid = img.name[len(pre): len(img.name) - len(post)] if ok else img.name
+            sub = lambda pat, d=img.parent, cid=cid: d / pat.replace("*", cid)  # noqa: E731
+            rel = img.parent.relative_to(base) / cid
+        else:
+            sub = lambda pat, d=img.parent: d / pat  # noqa: E731
+            rel = img.parent.relative_to(base)
+            if rel == Path("."):
+                rel = Path(img.parent.name)
+        lab, tru, subj = sub(label_name), sub(truth_name), sub(subject_name)
+        out[img.resolve()] = CaseFiles(
+            rel.as_posix(), img, lab if lab.is_file() else None, tru if tru.is_file() else None, subj if subj.is_file() else None
+        )
+    return out
 
 
 def _file_key(p: Path | None):
@@ -166,7 +198,7 @@ class CaseDataset(torch.utils.data.Dataset):
         if require_labels:
             missing = [c for c in self.cases if c.label is None]
             if missing:
-                raise MissingFileError(f"{missing[0].image.parent / label_name}: no label map for case {missing[0].name!r} ({len(missing)} cases lack one)")
+                raise MissingFileError(f"{_sibling(missing[0].image, image_name, label_name)}: no label map for case {missing[0].name!r} ({len(missing)} cases lack one)")
         self._records: dict[int, dict] = {}
         self._plain: dict[int, dict] = {}
         self._grid = None

@@ -3,7 +3,8 @@
 One metric per module: :mod:`.voxelize` (meshes -> label maps), :mod:`.dice`,
 :mod:`.distance` (Hausdorff, ASSD), :mod:`.caps` (coplanarity, cap-wall
 orthogonality), :mod:`.intersection` (self- and cross-structure
-intersections); :mod:`.evaluate` runs them over cases and writes tables;
+intersections); :mod:`.evaluate` runs them over cases and writes tables; :mod:`.motion`
+(volumes over the cardiac cycle, ejection fraction) evaluates 4D series;
 :mod:`.surface` is the shared mesh container.
 """
 
@@ -12,6 +13,8 @@ from .dice import dice
 from .distance import assd, hausdorff, structure_distances, surface_distances
 from .evaluate import Layout, evaluate_case, evaluate_dirs, summary_dict, summary_table, write_results
 from .intersection import intersect_other_pct, self_intersecting_faces, self_intersection_pct
+from .motion import (ejection_fraction, evaluate_series, evaluate_series_dirs, mesh_volumes_ml, plot_volume_curves,
+                     summarize_series, truth_volumes_ml, write_motion)
 from .surface import Surface, as_surface, read_surface, surface_from_labels
 from .voxelize import ORIGINAL_PRIORITY, mesh_to_labels
 
@@ -21,4 +24,6 @@ __all__ = [
     "self_intersection_pct", "self_intersecting_faces", "intersect_other_pct",
     "evaluate_case", "evaluate_dirs", "summary_table", "summary_dict", "write_results", "Layout",
     "Surface", "as_surface", "read_surface", "surface_from_labels",
+    "evaluate_series", "evaluate_series_dirs", "summarize_series", "write_motion", "plot_volume_curves",
+    "mesh_volumes_ml", "truth_volumes_ml", "ejection_fraction",
 ]

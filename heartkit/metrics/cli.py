@@ -5,6 +5,14 @@ truth cases (folders holding ``label.nii.gz``) and their predictions
 (``PRED_DIR/<case>/mesh_block3.vtp``, ``mesh_S_block3.vtp``), and writes
 ``RESULTS/per_case.csv``, ``RESULTS/summary.md`` and ``RESULTS/summary.json``
 atomically (all three or none).
+
+When truth cases are 4D series (folders holding ``phase_XX/`` case folders), every
+phase is evaluated as a case as above, and the motion metrics of
+:mod:`heartkit.metrics.motion` are added to the same folder, in the same
+all-or-nothing step: ``motion_volumes.csv`` (per phase, predicted and truth volumes
+of every structure, mL), ``motion_summary.json`` (LV/RV ejection fraction errors in
+percentage points, LV volume relative error, per series and summarised) and one
+``motion_<series>_<mesh>_block<b>.png`` volume-curve figure per series.
 """
 
 from __future__ import annotations
@@ -28,12 +36,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pred-mesh-s", default=d.pred_mesh_s, help=f"S mesh file name pattern (default: {d.pred_mesh_s})")
     parser.add_argument("--truth-labels", default=d.truth_labels, help=f"truth label file name (default: {d.truth_labels})")
     parser.add_argument("--truth-mesh", default=d.truth_mesh, help=f"truth surface file name (default: {d.truth_mesh})")
+    parser.add_argument("--motion-truth", default="labels", choices=["labels", "mesh"],
+                        help="4D series: truth volumes from the phantom's label voxel counts (subject.json "
+                             "volumes_ml_by_phase; default) or the truth.vtp enclosed volumes")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing results folder")
 
 
 def run(args) -> int:
     from ..errors import OutputExistsError
     from .evaluate import Layout, evaluate_dirs, write_results, summary_table
+    from .motion import evaluate_series_dirs
     from pathlib import Path
 
     if Path(args.out).exists() and not args.overwrite:
@@ -41,7 +53,16 @@ def run(args) -> int:
     layout = Layout(args.pred_mesh, args.pred_mesh_s, args.truth_labels, args.truth_mesh)
     rows = evaluate_dirs(args.pred, args.truth, blocks=args.blocks, kinds=args.kinds, layout=layout,
                          priority=args.priority, cwo_form=args.cwo_form)
-    out = write_results(rows, args.out, overwrite=args.overwrite)
+    motion = evaluate_series_dirs(args.pred, args.truth, blocks=args.blocks, kinds=args.kinds, layout=layout,
+                                  truth=args.motion_truth, require=False)  # [] for a static cohort
+    out = write_results(rows, args.out, overwrite=args.overwrite, motion=motion)
     print(summary_table(rows))
     print(f"wrote {out / 'per_case.csv'}, {out / 'summary.md'}, {out / 'summary.json'} ({len(rows)} rows)")
+    if motion:
+        for r in motion:
+            print(f"{r['series']} ({r['mesh']} mesh, block {r['block']}, {len(r['phases'])} phases): "
+                  + ", ".join(f"{s} EF {100 * r['ef'][s]['pred']:.1f}% vs {100 * r['ef'][s]['truth']:.1f}% "
+                              f"(error {r['ef'][s]['abs_error_pts']:.2f} points)" for s in ("LV", "RV"))
+                  + f", LV volume error {100 * r['lv_volume_rel_error']:.2f}%")
+        print(f"wrote {out / 'motion_volumes.csv'}, {out / 'motion_summary.json'} and {len(motion)} volume-curve figure(s)")
     return 0

@@ -23,7 +23,12 @@ cases are the folders under ``truth_dir`` that hold ``layout.truth_labels``
 case id is the folder's path relative to ``truth_dir``; its prediction is the
 folder of the same relative path under ``pred_dir``. When ``truth_dir`` is itself
 one case, ``pred_dir`` is its prediction folder (``heartkit predict IMAGE --out DIR``
-writes a single case there).
+writes a single case there); when it is one 4D series and ``pred_dir`` holds none of
+its ``phase_XX`` folders, they are looked for in ``pred_dir/<series name>/`` (what
+``heartkit predict SERIES --out DIR`` writes).
+
+Volumes over the cardiac cycle and ejection fractions of 4D series are in
+:mod:`heartkit.metrics.motion`.
 """
 
 from __future__ import annotations
@@ -204,6 +209,13 @@ def evaluate_dirs(pred_dir, truth_dir, blocks=(3,), kinds=("S", "V"), layout: La
         raise MissingFileError(f"{truth_dir}: no case folders holding {layout.truth_labels}")
     have = [c for c in cases if (pred_root / c).is_dir()]
     if not have:
+        from .motion import is_series, series_pred_dir
+
+        alt = series_pred_dir(pred_root, truth_dir, ".")
+        if is_series(truth_dir, layout) and any((alt / c).is_dir() for c in cases):
+            pred_root = alt  # one series: `heartkit predict SERIES --out PRED` wrote PRED/<series name>/phase_XX
+            have = [c for c in cases if (pred_root / c).is_dir()]
+    if not have:
         raise MissingFileError(f"{pred_root}: holds no prediction folder for any of the {len(cases)} truth cases (e.g. {cases[0]!r})")
     if len(have) < len(cases):
         log.warning("evaluate: %d of %d truth cases have no prediction folder and are skipped", len(cases) - len(have), len(cases))
@@ -308,8 +320,14 @@ def summary_table(rows) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_results(rows, out_dir, overwrite: bool = False) -> Path:
-    """Write ``per_case.csv``, ``summary.md`` and ``summary.json`` into ``out_dir``, atomically (all or nothing)."""
+def write_results(rows, out_dir, overwrite: bool = False, motion=None) -> Path:
+    """Write ``per_case.csv``, ``summary.md`` and ``summary.json`` into ``out_dir``, atomically (all or nothing).
+
+    ``motion``: optional series results of :func:`heartkit.metrics.motion.evaluate_series_dirs`;
+    their files (:func:`heartkit.metrics.motion.write_motion`: ``motion_volumes.csv``,
+    ``motion_summary.json``, volume-curve figures) go into the same folder, in the same
+    all-or-nothing step.
+    """
     import csv
     import io as _io
 
@@ -328,6 +346,10 @@ def write_results(rows, out_dir, overwrite: bool = False) -> Path:
         atomic_write_bytes(tmp / "per_case.csv", buf.getvalue().encode())
         atomic_write_bytes(tmp / "summary.md", md.encode())
         atomic_write_json(tmp / "summary.json", _jsonable(summary_dict(rows)))
+        if motion:
+            from .motion import write_motion
+
+            write_motion(motion, tmp)
     return Path(out_dir)
 
 

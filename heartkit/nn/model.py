@@ -245,8 +245,15 @@ class HeartDeformNet(nn.Module):
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint_payload(self) -> dict:
-        """Everything needed to rebuild the model: state_dict (CPU), config, the space's hash."""
-        return {
+        """Everything needed to rebuild the model: state_dict (CPU), config, the space's hash.
+
+        ``space_recipe`` (when the space is a committed default template's, see
+        :func:`heartkit.template.defaults.space_recipe`) lets ``Predictor.from_checkpoint``
+        rebuild the space on a machine that does not have it.
+        """
+        from ..template.defaults import space_recipe
+
+        payload = {
             "kind": CHECKPOINT_KIND,
             "version": CHECKPOINT_VERSION,
             "config": self.config.to_dict(),
@@ -255,6 +262,10 @@ class HeartDeformNet(nn.Module):
             "template_hash": self.space.template_hash,
             "handle_counts": list(self.handle_counts),
         }
+        recipe = space_recipe(self.space)
+        if recipe is not None:
+            payload["space_recipe"] = recipe
+        return payload
 
     @classmethod
     def from_checkpoint(cls, payload: dict, space, device=None) -> "HeartDeformNet":

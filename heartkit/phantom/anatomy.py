@@ -104,7 +104,8 @@ def _ray_ellipsoid(center, axes, radii, d):
 HOLE_M, HOLE_A = 0.46, 0.34  # mitral / aortic orifice radius over the cavity short-axis radius
 T_APEX = 0.55  # apical wall thickness over the lateral wall thickness
 PLATE = 0.7  # basal plate thickness over the end-diastolic wall thickness
-MYO_RANGE = (114.0, 137.0)  # mL: the drawn wall thickness is adjusted to keep the myocardium in here
+MYO_RANGE = (114.0, 137.0)  # mL: the reference subject's wall thickness is adjusted to keep the myocardium in here
+MYO_DENSITY = 1.05  # g/mL: myocardial mass = density x volume
 
 
 def _opening_area(b: float, eps: float) -> float:
@@ -136,14 +137,18 @@ def lv_geometry(A: dict, M: dict, phase: float, scale: float) -> dict:
     End-diastole: the cavity (half-ellipsoid, length / radius = elongation) plus
     the basal opening holds ``lv_volume``; the wall has the drawn thickness
     ``lv_wall`` unless that puts the myocardium (shell + basal plate) outside
-    :data:`MYO_RANGE`, in which case the thickness is solved for the nearest bound. Over the cycle the
+    :data:`MYO_RANGE`, in which case the thickness is solved for the nearest bound; a
+    population subject (``lv_mass`` in ``A``, grams) gets the thickness that holds its mass. Over the cycle the
     base stays put, the apex rises by ``wall_shortening`` of the length, the
     short axes shrink to give the volume ratio ``1 - EF (1 - f)``, and the wall
     thickens so the myocardial volume stays what it was at end-diastole.
     """
     e, eps = A["lv_elongation"], A["lv_ellipticity"]
     V = A["lv_volume"] * 1000.0 / scale**3
-    lo_m, hi_m = (v * 1000.0 / scale**3 for v in MYO_RANGE)
+    if "lv_mass" in A:  # a population subject: the myocardium holds the drawn mass (1.05 g/mL)
+        lo_m = hi_m = A["lv_mass"] / MYO_DENSITY * 1000.0 / scale**3
+    else:  # the reference subject (templates): the drawn wall, kept inside MYO_RANGE
+        lo_m, hi_m = (v * 1000.0 / scale**3 for v in MYO_RANGE)
     T0 = A["lv_wall"]
     R = (3 * V / (2 * math.pi * e * eps)) ** (1 / 3)
     for _ in range(4):  # cavity + opening = drawn volume; wall as drawn unless the myocardium leaves MYO_RANGE

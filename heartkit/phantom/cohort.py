@@ -42,11 +42,14 @@ def _check_int(value, name: str, lo: int, hi: int | None = None) -> int:
     return int(value)
 
 
-def cohort_command(out, n, size, modality, seed, phases=None, crop=False, variant="wh", spacing=None) -> str:
+def cohort_command(out, n, size, modality, seed, phases=None, crop=False, variant="wh", spacing=None,
+                   phase=None) -> str:
     """The ``heartkit phantom`` command line that writes this cohort (recorded in the manifest)."""
     cmd = f"heartkit phantom --out {out} --n {n} --size {size} --modality {modality} --seed {seed}"
     if phases:
         cmd += f" --phases {phases}"
+    if phase is not None:
+        cmd += f" --phase {phase}"
     if crop:
         cmd += " --crop" if crop is True else f" --crop {crop}"
     if variant != "wh":
@@ -93,8 +96,23 @@ def write_series(folder, seed: int, phases: int, size: int = 64, modality: str =
     return summary
 
 
+def _write_one(job) -> dict:
+    """Generate and write one subject (or 4D series) folder; returns its manifest entry."""
+    folder, s_seed, name, phases, phase, size, modality, variant, crop, options = job
+    if phases:
+        summ = write_series(folder, s_seed, phases, size, modality, variant, crop, **options)
+        return {"folder": name, "seed": s_seed, "phases": phases, "volumes_ml_by_phase": summ["volumes_ml_by_phase"],
+                "lv_ef_measured": summ["lv_ef_measured"], "params": summ["params"]}
+    ph = P.random_phase(s_seed) if phase == "random" else (phase or 0.0)
+    s = generate_subject(s_seed, size=size, modality=modality, phase=ph, variant=variant, crop=crop, **options)
+    s.write(folder)
+    return {"folder": name, "seed": s_seed, "phase": ph, "volumes_ml": s.volumes_ml, "crop": s.crop,
+            "caps": s.caps, "params": s.params}
+
+
 def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 0, phases: int | None = None,
-                 crop=False, variant: str = "wh", spacing: float | None = None, show_progress: bool = True) -> Path:
+                 crop=False, variant: str = "wh", spacing: float | None = None, show_progress: bool = True,
+                 phase=None, workers: int = 1) -> Path:
     """Generate and write a cohort folder (all or nothing).
 
     Args:
@@ -102,8 +120,12 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
         n: number of subjects (seeds ``seed .. seed + n - 1``).
         size, modality, variant, crop, spacing: as :func:`~heartkit.phantom.generate_subject`.
         seed: first seed.
-        phases: ``None`` (one phase, end-diastole) or ``T >= 2``: a 4D series per subject.
+        phases: ``None`` (one phase per subject) or ``T >= 2``: a 4D series per subject.
+        phase: with ``phases=None``, the phase of every subject: ``None`` or a number in ``[0, 1)``
+            (0 = end-diastole), or ``"random"``: each subject at its own phase drawn from its seed
+            (:func:`~heartkit.phantom.params.random_phase`), so the cohort covers the whole cycle.
         show_progress: a progress bar over subjects.
+        workers: processes that generate subjects in parallel (the files are the same for any number).
     Returns:
         the folder.
     Raises:
@@ -118,6 +140,12 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
     if phases is not None:
         phases = _check_int(phases, "phases", 2, 100)
     crop = check_crop(crop)
+    if phase is not None and phases is not None:
+        raise InputError("phase: give either phases (a 4D series) or phase (one phase per subject), not both")
+    if phase is not None and phase != "random":
+        from .motion import check_phase
+
+        phase = check_phase(phase)
     if spacing is not None:
         from .subject import _check_spacing
 
@@ -131,7 +159,7 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
         if any(out.iterdir()):
             raise OutputExistsError(f"{out}: exists and is not empty; choose a new folder")
     options = {} if spacing is None else {"spacing": spacing}
-    command = cohort_command(out, n, size, modality, seed, phases, crop, variant, spacing)
+    command = cohort_command(out, n, size, modality, seed, phases, crop, variant, spacing, phase)
     from .. import __version__
 
     manifest = {
@@ -143,26 +171,27 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
         "variant": variant,
         "phases": phases,
         "crop": crop,
-        "fov_mm": P.FOV_MM if spacing is None else spacing * (size - 1),
+        "phase": phase,
+        "fov_mm": "per subject (params.scanner.fov_mm)" if spacing is None else spacing * (size - 1),
         "seeds": [seed + i for i in range(n)],
+        "distributions": P.distributions(),
         "subjects": [],
     }
+    jobs = [(None, seed + i, f"case_{i:03d}") for i in range(n)]
     with atomic_dir(out, overwrite=out.exists()) as tmp:
         bar = {} if show_progress else {"disable": True}
-        for i in progress(range(n), desc=f"phantom {modality}", unit="subject", **bar):
-            s_seed = seed + i
-            name = f"case_{i:03d}"
-            if phases:
-                summ = write_series(tmp / name, s_seed, phases, size, modality, variant, crop, **options)
-                entry = {"folder": name, "seed": s_seed, "phases": phases,
-                         "volumes_ml_by_phase": summ["volumes_ml_by_phase"], "lv_ef_measured": summ["lv_ef_measured"],
-                         "params": summ["params"]}
-            else:
-                s = generate_subject(s_seed, size=size, modality=modality, variant=variant, crop=crop, **options)
-                s.write(tmp / name)
-                entry = {"folder": name, "seed": s_seed, "volumes_ml": s.volumes_ml, "crop": s.crop,
-                         "caps": s.caps, "params": s.params}
-            manifest["subjects"].append(entry)
+        args = [(tmp / name, s_seed, name, phases, phase, size, modality, variant, crop, options)
+                for _, s_seed, name in jobs]
+        workers = _check_int(workers, "workers", 1, 64)
+        if workers == 1 or n == 1:
+            entries = [_write_one(a) for a in progress(args, desc=f"phantom {modality}", unit="subject", **bar)]
+        else:  # subjects are independent (one seed each), so a process pool gives the same files
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(max_workers=min(workers, n)) as pool:
+                entries = list(progress(pool.map(_write_one, args), total=n, desc=f"phantom {modality}",
+                                        unit="subject", **bar))
+        manifest["subjects"] = entries
         atomic_write_json(tmp / "manifest.json", manifest)
     log.info("wrote %d subjects to %s", n, out)
     return out

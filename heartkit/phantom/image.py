@@ -49,7 +49,7 @@ def synthesize_ct(cls: np.ndarray, ct: dict, spacing: float, rng: np.random.Gene
     Returns:
         ``(I, J, K)`` float32 integer-valued HU in ``[-1024, 3071]``.
     """
-    right = max(250.0, ct["blood_left"] * ct["right_enhancement"])
+    right = max(120.0, ct["blood_left"] * ct["right_enhancement"])
     vals = {T.AIR: -1000.0, T.FAT: ct["fat"], T.MUSCLE: ct["muscle"], T.BONE: ct["bone"], T.MARROW: 220.0,
             T.LUNG: ct["lung"], T.MYO: ct["myocardium"], T.BLOOD_L: ct["blood_left"], T.BLOOD_R: right,
             T.SOFT: 40.0}

@@ -1,9 +1,21 @@
-"""Per-subject parameters, drawn within physiological ranges (METHOD.md section 8).
+"""Per-subject parameters: a population drawn from published adult reference values.
 
-Every parameter has a uniform range ``(low, high)``; the *reference* subject
-takes the middle of every range and no pose or warp. Chamber sizes are drawn as
-end-diastolic **volumes** (mL) and shape ratios, and turned into radii by
-:mod:`.anatomy`, so the label volumes land in the ranges the tests enforce.
+Two kinds of parameter:
+
+* :data:`POPULATION`: the sizes that real-heart reference studies report (chamber
+  volumes at end-diastole and end-systole, LV mass, aortic and pulmonary-artery
+  diameters, body surface area), per sex as ``(mean, sd)``, with the study each
+  comes from (docs/population.md lists the sources). A subject draws its sex, one
+  body-size score shared by every size (correlation :data:`SIZE_CORRELATION`), and
+  per-quantity scores, all truncated at :data:`Z_MAX` standard deviations.
+  Heart orientation and position come from the same table (one distribution for both sexes).
+* :data:`RANGES`: shape ratios, pose, warp and image intensities, uniform ``(low, high)``,
+  and :data:`SCANNER`: field of view, voxel sizes, axis codes and contrast timing.
+
+The *reference* subject (:func:`mean_params`, the default templates' source) takes
+the middle of every :data:`RANGES` range and no pose or warp; it is unchanged by the
+population so the committed templates stay valid. Chamber sizes are given as
+**volumes** (mL) and shape ratios, and turned into radii by :mod:`.anatomy`.
 
 Randomness: one :class:`numpy.random.SeedSequence` per subject seed, spawned
 into independent streams (anatomy, pose, warp, intensity, noise), so that the
@@ -25,6 +37,44 @@ MIN_SIZE = 32
 MAX_SIZE = 256
 
 MODALITIES = ("ct", "mr")
+SEXES = ("male", "female")
+#: correlation of every size in :data:`POPULATION` with the subject's body-size score
+SIZE_CORRELATION = 0.6
+#: scores are truncated here (standard deviations): 2.5 keeps 98.8% of a normal population
+Z_MAX = 2.5
+
+#: name -> (male (mean, sd), female (mean, sd), unit, meaning, source key in docs/population.md).
+#: ``size`` True: the value follows the shared body-size score (volumes, mass, diameters, BSA).
+POPULATION: dict[str, dict] = {
+    "bsa": dict(male=(1.98, 0.17), female=(1.72, 0.15), unit="m^2", size=True,
+                meaning="body surface area (scales the torso)", source="ukbb"),
+    "lv_edv": dict(male=(166.0, 32.0), female=(124.0, 21.0), unit="mL", size=True,
+                   meaning="LV end-diastolic volume", source="ukbb"),
+    "lv_ef": dict(male=(0.59, 0.06), female=(0.61, 0.05), unit="", size=False,
+                  meaning="LV ejection fraction (ESV = EDV (1 - EF))", source="ukbb"),
+    "lv_mass": dict(male=(130.0, 22.0), female=(95.0, 17.0), unit="g", size=True,
+                    meaning="LV myocardial mass (1.05 g/mL), papillary muscles and trabeculae included", source="scmr"),
+    "rv_edv": dict(male=(182.0, 36.0), female=(130.0, 24.0), unit="mL", size=True,
+                   meaning="RV end-diastolic volume", source="ukbb"),
+    "rv_ef": dict(male=(0.53, 0.06), female=(0.57, 0.06), unit="", size=False,
+                  meaning="RV ejection fraction", source="ukbb"),
+    "la_max": dict(male=(73.0, 20.0), female=(67.0, 17.0), unit="mL", size=True,
+                   meaning="LA maximum volume (ventricular end-systole), vein stubs excluded", source="ukbb"),
+    "la_ef": dict(male=(0.59, 0.08), female=(0.60, 0.08), unit="", size=False,
+                  meaning="LA total emptying fraction (min = max (1 - EF))", source="ukbb"),
+    "ra_max": dict(male=(97.0, 26.0), female=(78.0, 20.0), unit="mL", size=True,
+                   meaning="RA maximum volume, caval stubs excluded", source="ukbb"),
+    "ra_ef": dict(male=(0.47, 0.09), female=(0.49, 0.09), unit="", size=False,
+                  meaning="RA total emptying fraction", source="ukbb"),
+    "ao_diameter": dict(male=(33.0, 3.5), female=(29.5, 3.0), unit="mm", size=True,
+                        meaning="aortic root diameter (sinus level)", source="ao_ct"),
+    "pa_diameter": dict(male=(25.5, 2.8), female=(24.0, 2.6), unit="mm", size=True,
+                        meaning="main pulmonary artery diameter", source="pa_ct"),
+    "lv_azimuth": dict(male=(48.0, 7.0), female=(48.0, 7.0), unit="deg", size=False,
+                       meaning="LV long axis in the axial plane, from anterior towards the left", source="axis"),
+    "lv_elevation": dict(male=(29.0, 6.0), female=(29.0, 6.0), unit="deg", size=False,
+                         meaning="LV long axis below the axial plane", source="axis"),
+}
 VARIANTS = ("wh", "mmwhs")
 
 #: group -> name -> (low, high, unit, meaning)
@@ -67,12 +117,12 @@ RANGES: dict[str, dict[str, tuple[float, float, str, str]]] = {
         "wall_shortening": (0.12, 0.18, "", "long-axis shortening of the LV at end-systole"),
     },
     "pose": {
-        "rot_x": (-15.0, 15.0, "deg", "rotation about +x (R)"),
-        "rot_y": (-15.0, 15.0, "deg", "rotation about +y (A)"),
-        "rot_z": (-15.0, 15.0, "deg", "rotation about +z (S)"),
-        "tx": (-6.0, 6.0, "mm", "translation along x"),
-        "ty": (-6.0, 6.0, "mm", "translation along y"),
-        "tz": (-6.0, 6.0, "mm", "translation along z"),
+        "rot_x": (-10.0, 10.0, "deg", "rotation about +x (R)"),
+        "rot_y": (-10.0, 10.0, "deg", "rotation about +y (A)"),
+        "rot_z": (-10.0, 10.0, "deg", "rotation about +z (S)"),
+        "tx": (-15.0, 15.0, "mm", "translation along x (the heart's position in the field of view)"),
+        "ty": (-15.0, 15.0, "mm", "translation along y"),
+        "tz": (-15.0, 15.0, "mm", "translation along z"),
         "scale": (0.97, 1.03, "", "global scale (volumes scale by its cube)"),
     },
     "warp": {
@@ -81,7 +131,7 @@ RANGES: dict[str, dict[str, tuple[float, float, str, str]]] = {
     },
     "ct": {
         "blood_left": (300.0, 450.0, "HU", "contrast-enhanced left-heart blood"),
-        "right_enhancement": (0.7, 1.0, "", "right-heart blood HU / left-heart blood HU (floored at 250 HU)"),
+        "right_enhancement": (0.35, 1.25, "", "right-heart blood HU / left-heart blood HU (contrast timing; floored at 120 HU)"),
         "myocardium": (80.0, 140.0, "HU", "myocardium"),
         "fat": (-120.0, -80.0, "HU", "epicardial / mediastinal fat"),
         "lung": (-880.0, -820.0, "HU", "lung parenchyma"),
@@ -97,7 +147,7 @@ RANGES: dict[str, dict[str, tuple[float, float, str, str]]] = {
         "lung": (0.03, 0.08, "", "lung"),
         "muscle": (0.25, 0.35, "", "skeletal muscle"),
         "bone": (0.35, 0.5, "", "bone (marrow)"),
-        "bias": (0.1, 0.3, "", "bias-field strength (log-amplitude)"),
+        "bias": (0.1, 0.5, "", "bias-field strength (log-amplitude)"),
         "noise": (0.02, 0.045, "", "Rician noise sigma (fraction of blood)"),
         "gain": (600.0, 1400.0, "a.u.", "scanner gain"),
         "blur": (0.8, 1.5, "mm", "point-spread (Gaussian sigma)"),
@@ -106,7 +156,7 @@ RANGES: dict[str, dict[str, tuple[float, float, str, str]]] = {
 
 #: streams spawned from a subject's seed, in this order (image noise is seeded by seed and phase
 #: separately, so a 4D series shares its anatomy but not its noise)
-STREAMS = ("anatomy", "motion", "pose", "warp", "ct", "mr", "noise", "crop", "torso")
+STREAMS = ("anatomy", "motion", "pose", "warp", "ct", "mr", "noise", "crop", "torso", "population", "scanner")
 
 
 def check_seed(seed) -> int:
@@ -158,8 +208,95 @@ def sample_params(seed: int) -> dict:
     for group in ("anatomy", "motion", "pose", "warp", "ct", "mr"):
         p[group] = _draw(group, g[group if group in g else "anatomy"])
     p["warp_modes"] = warp_modes(g["warp"], p["warp"])
-    p["torso"] = torso_params(g["torso"])
+    p["population"] = draw_population(g["population"])
+    apply_population(p, p["population"])
+    p["torso"] = torso_params(g["torso"], p["population"]["bsa"] / POPULATION_MEAN_BSA)
+    p["scanner"] = draw_scanner(g["scanner"])
+    room = float(np.clip((p["scanner"]["fov_mm"] - 185.0) / 30.0, 0.2, 1.0))
+    for t in ("tx", "ty", "tz"):  # a small field of view leaves the heart less room to move
+        p["pose"][t] *= room
     return p
+
+
+#: the body surface area the torso's default dimensions are for (m^2)
+POPULATION_MEAN_BSA = 1.85
+
+
+def _truncnorm(rng: np.random.Generator) -> float:
+    """A standard normal score truncated to ``[-Z_MAX, Z_MAX]`` (resampled, not clipped)."""
+    while True:
+        z = float(rng.normal())
+        if abs(z) <= Z_MAX:
+            return z
+
+
+def draw_population(rng: np.random.Generator) -> dict:
+    """Sex, body-size score and every :data:`POPULATION` quantity for one subject.
+
+    Returns:
+        ``{"sex": "male"|"female", "size_z": float, name: value ...}`` in the units of
+        :data:`POPULATION` (mL, g, mm, deg, m^2, fractions).
+    """
+    sex = SEXES[int(rng.integers(2))]
+    zs = _truncnorm(rng)
+    out = {"sex": sex, "size_z": zs}
+    r = SIZE_CORRELATION
+    for name, d in POPULATION.items():
+        while True:  # the combined score is truncated too (redrawn), so every value is within Z_MAX sd
+            e = _truncnorm(rng)
+            z = r * zs + np.sqrt(1 - r * r) * e if d["size"] else e
+            if abs(z) <= Z_MAX:
+                break
+        mean, sd = d[sex]
+        out[name] = float(mean + sd * z)
+    return out
+
+
+def apply_population(p: dict, pop: dict) -> None:
+    """Write a population draw into the anatomy and motion parameters the builder reads (in place).
+
+    Atrial volumes: the builder takes the smallest volume (ventricular end-diastole) and the
+    fill ratio ``max / min - 1``; the reference studies give the maximum and the emptying fraction.
+    """
+    A, M = p["anatomy"], p["motion"]
+    A["lv_volume"] = pop["lv_edv"]
+    A["lv_mass"] = pop["lv_mass"]
+    A["rv_volume"] = pop["rv_edv"]
+    A["la_volume"] = pop["la_max"] * (1.0 - pop["la_ef"])
+    A["ra_volume"] = pop["ra_max"] * (1.0 - pop["ra_ef"])
+    A["ao_radius"] = pop["ao_diameter"] / 2.0
+    A["pa_radius"] = pop["pa_diameter"] / 2.0
+    A["pa_branch_radius"] = 0.75 * A["pa_radius"]
+    A["lv_azimuth"] = pop["lv_azimuth"]
+    A["lv_elevation"] = pop["lv_elevation"]
+    M["lv_ef"] = pop["lv_ef"]
+    M["rv_ef"] = pop["rv_ef"]
+    M["la_fill"] = 1.0 / (1.0 - pop["la_ef"]) - 1.0
+    M["ra_fill"] = 1.0 / (1.0 - pop["ra_ef"]) - 1.0
+
+
+#: scanner variety: name -> (low, high, unit, meaning); drawn uniformly
+SCANNER: dict[str, tuple[float, float, str, str]] = {
+    "fov_mm": (190.0, 250.0, "mm", "field of view between the first and last voxel centres"),
+    "ct_inplane_mm": (0.3, 1.0, "mm", "CT in-plane voxel size"),
+    "ct_slice_mm": (0.5, 2.5, "mm", "CT slice spacing"),
+    "mr_inplane_mm": (1.0, 2.0, "mm", "MR in-plane voxel size"),
+    "mr_slice_mm": (1.0, 6.0, "mm", "MR slice spacing (thick slices)"),
+}
+#: axis codes images are stored in (NIfTI orientation of the voxel axes), drawn uniformly
+AXCODES = ("RAS", "LAS", "LPS", "RPS", "LPI", "RAI", "PLS", "ASL")
+
+
+def draw_scanner(rng: np.random.Generator | None) -> dict:
+    """Field of view, voxel sizes, slice axis and axis codes of the image (see :mod:`.scanner`)."""
+    if rng is None:
+        d = {k: (lo + hi) / 2.0 for k, (lo, hi, _u, _m) in SCANNER.items()}
+        d.update(fov_mm=FOV_MM, axcodes="RAS", slice_axis=2)
+        return d
+    d = {k: float(rng.uniform(lo, hi)) for k, (lo, hi, _u, _m) in SCANNER.items()}
+    d["axcodes"] = AXCODES[int(rng.integers(len(AXCODES)))]
+    d["slice_axis"] = int(rng.integers(3))  # MR stacks are taken along any axis; CT is axial (k)
+    return d
 
 
 def mean_params() -> dict:
@@ -171,6 +308,7 @@ def mean_params() -> dict:
     p["warp"].update(amplitude=0.0)
     p["warp_modes"] = []
     p["torso"] = torso_params(None)
+    p["scanner"] = draw_scanner(None)
     return p
 
 
@@ -195,12 +333,17 @@ def warp_modes(rng: np.random.Generator, warp: dict, n: int = 6) -> list[dict]:
     return modes
 
 
-def torso_params(rng: np.random.Generator | None) -> dict:
-    """Body surroundings for the image (not labelled): chest wall, sternum, spine, lungs, fat."""
+def torso_params(rng: np.random.Generator | None, body_scale: float = 1.0) -> dict:
+    """Body surroundings for the image (not labelled): chest wall, sternum, spine, lungs, fat.
+
+    ``body_scale``: the subject's BSA over :data:`POPULATION_MEAN_BSA`; the body's half width and
+    depth scale with its square root (BSA is an area).
+    """
     u = (lambda lo, hi: (lo + hi) / 2.0) if rng is None else (lambda lo, hi: float(rng.uniform(lo, hi)))
+    k = float(np.sqrt(body_scale))
     return {
-        "body_half_width": u(150.0, 175.0),
-        "body_half_depth": u(105.0, 125.0),
+        "body_half_width": k * u(150.0, 175.0),
+        "body_half_depth": k * u(105.0, 125.0),
         "body_center_y": u(-22.0, -12.0),
         "wall_thickness": u(10.0, 18.0),
         "fat_thickness": u(5.0, 12.0),
@@ -209,3 +352,25 @@ def torso_params(rng: np.random.Generator | None) -> dict:
         "desc_aorta_x": u(-30.0, -20.0),
         "fat_seed": u(0.0, 1000.0),
     }
+
+
+def distributions() -> dict:
+    """Every distribution the sampler draws from (JSON-able): what a cohort manifest records."""
+    return {
+        "population": {k: {kk: (list(vv) if isinstance(vv, tuple) else vv) for kk, vv in d.items()}
+                       for k, d in POPULATION.items()},
+        "population_draw": {"sex": "male or female, 1:1", "size_correlation": SIZE_CORRELATION,
+                            "truncation_sd": Z_MAX, "law": "normal per sex, truncated"},
+        "uniform": {g: {k: list(v[:2]) + [v[2]] for k, v in r.items()} for g, r in RANGES.items()},
+        "scanner": {k: list(v[:2]) + [v[2]] for k, v in SCANNER.items()},
+        "axcodes": list(AXCODES),
+        "note": "anatomy/motion entries that the population sets (volumes, EF, mass, diameters, long-axis "
+                "angles) are drawn from 'population', not from 'uniform'; 'uniform' midpoints make the "
+                "reference subject (the default templates)",
+    }
+
+
+def random_phase(seed: int) -> float:
+    """A cardiac phase in ``[0, 1)`` drawn from the subject's seed (for cohorts that cover the whole cycle)."""
+    return float(np.random.default_rng([check_seed(seed), 0x9A5E]).uniform(0.0, 1.0))
+

@@ -25,7 +25,7 @@ import numpy as np
 from .._log import get_logger
 from ..errors import InputError
 from ..labels import STRUCTURES
-from . import anatomy, compose, crop as crop_mod, image as image_mod, params as P, torso
+from . import anatomy, compose, crop as crop_mod, image as image_mod, params as P, scanner as scanner_mod, torso
 from .motion import check_phase
 from .warp import Pose
 
@@ -33,7 +33,7 @@ log = get_logger(__name__)
 
 __all__ = ["Subject", "generate_subject", "generate_labels", "reference_subject", "world_grid", "grid_affine"]
 
-OPTIONS = ("spacing", "pose", "warp", "noise")
+OPTIONS = ("spacing", "pose", "warp", "noise", "scanner")
 
 
 @dataclass
@@ -44,7 +44,8 @@ class Subject:
         image: ``(I, J, K)`` float32, CT in HU (integer values) or MR in a.u.; voxel frame.
         labels: ``(I, J, K)`` uint8, 0 background, 1 Myo, 2 LA, 3 LV, 4 RA, 5 RV, 6 Ao, 7 PA
             (cropped like the image when ``crop`` is set).
-        affine: ``(4, 4)`` float64 voxel -> world mm, RAS+, axis-aligned, isotropic.
+        affine: ``(4, 4)`` float64 voxel -> world mm, RAS+ world; axis-aligned, with the scanner's
+            axis codes and per-axis spacing (:mod:`.scanner`; isotropic RAS when ``scanner=False``).
         caps: per vessel end ``{"region": int, "name": str, "center": [3] world mm,
             "normal": [3] unit, pointing out of the vessel}``.
         params: the JSON-able parameters that made it.
@@ -152,9 +153,9 @@ def world_grid(size: int, spacing: float) -> np.ndarray:
     return np.stack([I.ravel(), J.ravel(), K.ravel()])
 
 
-def _check_spacing(spacing, size: int) -> float:
+def _check_spacing(spacing, size: int, fov_mm: float = P.FOV_MM) -> float:
     if spacing is None:
-        return P.FOV_MM / (size - 1)
+        return fov_mm / (size - 1)
     try:
         s = float(spacing)
     except (TypeError, ValueError):
@@ -190,8 +191,9 @@ def generate_labels(seed, size: int = 64, phase: float = 0.0, variant: str = "wh
     size = P.check_size(size)
     variant = P.check_choice(variant, "variant", P.VARIANTS)
     phase = check_phase(phase)
-    spacing = P.FOV_MM / (size - 1)
-    return _labels(P.sample_params(seed), size, spacing, phase, variant)[0], grid_affine(size, spacing)
+    params = P.sample_params(seed)
+    spacing = params["scanner"]["fov_mm"] / (size - 1)
+    return _labels(params, size, spacing, phase, variant)[0], grid_affine(size, spacing)
 
 
 def _make(params: dict, seed, size, modality, phase, variant, crop, options) -> Subject:
@@ -203,8 +205,11 @@ def _make(params: dict, seed, size, modality, phase, variant, crop, options) -> 
     variant = P.check_choice(variant, "variant", P.VARIANTS)
     phase = check_phase(phase)
     crop = crop_mod.check_crop(crop)
-    spacing = _check_spacing(options.get("spacing"), size)
     params = {k: (dict(v) if isinstance(v, dict) else v) for k, v in params.items()}
+    use_scanner = options.get("scanner", True) is not False and options.get("spacing") is None
+    if not use_scanner:  # the render grid as it is: isotropic RAS at the fixed field of view
+        params["scanner"] = P.draw_scanner(None)
+    spacing = _check_spacing(options.get("spacing"), size, params["scanner"]["fov_mm"])
     if options.get("pose", True) is False:
         params["pose"].update(rot_x=0.0, rot_y=0.0, rot_z=0.0, tx=0.0, ty=0.0, tz=0.0, scale=1.0)
     if options.get("warp", True) is False:
@@ -233,6 +238,8 @@ def _make(params: dict, seed, size, modality, phase, variant, crop, options) -> 
     lab_c, _ = crop_mod.apply_crop(labels, affine, cr)
     if cr is not None:
         cr["visible_volumes_ml"] = _volumes(lab_c, spacing)
+    if use_scanner:
+        img_c, lab_c, aff_c = scanner_mod.apply_scanner(img_c, lab_c, aff_c, params["scanner"], modality)
     params["derived"] = {
         "lv_wall_mm": heart.info["lv"]["T"],
         "lv_cavity_radii_mm": [heart.info["lv"]["L"], heart.info["lv"]["b"], heart.info["lv"]["c"]],
@@ -251,8 +258,9 @@ def generate_subject(seed, size: int = 64, modality: str = "ct", phase: float = 
     Args:
         seed: non-negative integer; the same seed gives the same subject bit for bit
             (the anatomy does not depend on ``size``, ``modality``, ``phase`` or ``crop``).
-        size: voxels per axis, ``MIN_SIZE`` (32) to ``MAX_SIZE`` (256); the field of view is
-            fixed (``FOV_MM`` = 180 mm) so this only changes the resolution.
+        size: voxels per axis of the render grid, ``MIN_SIZE`` (32) to ``MAX_SIZE`` (256), over the
+            subject's field of view (``params["scanner"]["fov_mm"]``, 170-240 mm); thick slices
+            can leave fewer voxels along one axis.
         modality: ``"ct"`` (HU) or ``"mr"`` (a.u.).
         phase: cardiac phase in ``[0, 1)``; 0 is end-diastole, ``params["motion"]["phase_es"]``
             (about 0.35) end-systole.
@@ -260,8 +268,9 @@ def generate_subject(seed, size: int = 64, modality: str = "ct", phase: float = 
             or ``"mmwhs"`` (the chambers without vein stubs).
         crop: ``False``, ``True`` (random side), ``"top"`` or ``"bottom"``: cut a slab off the image
             and labels along k; the ground truth stays whole.
-        options: ``spacing`` (mm, overrides the fixed field of view), ``pose=False`` / ``warp=False``
-            (canonical placement), ``noise=False``.
+        options: ``spacing`` (mm, an isotropic RAS grid of that spacing), ``scanner=False`` (the
+            isotropic RAS render grid at ``FOV_MM`` instead of the subject's field of view, slice
+            spacing and axis codes), ``pose=False`` / ``warp=False`` (canonical placement), ``noise=False``.
     Returns:
         :class:`Subject`.
     Raises:

@@ -23,7 +23,7 @@ __all__ = ["label_surfaces", "structure_surface"]
 
 
 def structure_surface(mask: np.ndarray, affine: np.ndarray, n_iter: int = 30, pass_band: float = 0.05,
-                      reduction: float = 0.5, sigma: float = 0.8):
+                      reduction: float = 0.5, sigma: float = 0.5):
     """One closed, outward-oriented surface of a binary mask, in world mm.
 
     Args:
@@ -47,7 +47,11 @@ def structure_surface(mask: np.ndarray, affine: np.ndarray, n_iter: int = 30, pa
     # one voxel of zero padding on every side: the surface is always closed
     sub = np.pad(mask[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]].astype(np.float32), 2)
     if sigma > 0:
-        sub = ndimage.gaussian_filter(sub, sigma, mode="constant")
+        blurred = ndimage.gaussian_filter(sub, sigma, mode="constant")
+        if blurred.max() > 0.55:  # a structure one voxel thin everywhere would vanish under the blur
+            sub = blurred
+        else:
+            log.debug("mask too thin for a %.1f-voxel blur; meshing it unblurred", sigma)
     verts, faces, _n, _v = marching_cubes(sub, 0.5, allow_degenerate=False)
     verts = verts + (lo - 2)  # back to the voxel frame of the full volume
     A = np.asarray(affine, np.float64)

@@ -17,7 +17,8 @@ def configure(p):
     p.add_argument("inputs", nargs="+", help="image.nii.gz (3D or 4D), a folder of phase_*/ folders, or a cohort folder")
     p.add_argument("--checkpoint", required=True, help="model or training checkpoint (.pt)")
     p.add_argument("--out", required=True, help="output folder (refused if it exists, unless --overwrite)")
-    p.add_argument("--space", default=None, help="deformation space .npz (default: found by the checkpoint's hash)")
+    p.add_argument("--space", default=None, help="deformation space .npz (default: found by the checkpoint's hash next to "
+                   "it, in templates/ or the space cache, else rebuilt there once from a default template)")
     p.add_argument("--template", default=None, help="another template (.vtp, same frame) to deform through interpolated W")
     p.add_argument("--handles", type=int, nargs="+", default=None, help="handle counts per block, e.g. 75 75 600")
     p.add_argument("--modality", choices=["ct", "mr"], default=None, help="default: subject.json, else guessed")

@@ -19,6 +19,7 @@ log = get_logger(__name__)
 
 #: where checkpoints' deformation spaces are looked for, besides explicit paths
 REPO_TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
+_PASS_SPACE = "pass --space with the space file the model was trained with"
 
 
 @dataclass
@@ -84,27 +85,36 @@ def _one_line(msg: str) -> str:
     return " ".join(msg.split())
 
 
-def locate_space(space_hash: str, hints=()):
+def locate_space(space_hash: str, hints=(), cache=True):
     """Find the :class:`~heartkit.space.DeformationSpace` with hash ``space_hash``.
 
-    Looks at each path in ``hints`` (files, or folders holding ``space.npz``), then
-    ``templates/*.npz`` of the repository. Raises MissingFileError when none matches.
+    Looks at each path in ``hints`` (files, or folders holding ``*space*.npz``), then
+    ``templates/*space*.npz`` of the repository, then (``cache=True``) every ``.npz`` of
+    the space cache (:func:`heartkit.space.build.default_cache_dir`). Files are matched by
+    the hash of their handle sets, so W is read only from the match.
+    Raises MissingFileError when none matches.
     """
-    from ..errors import FileFormatError
     from ..space import DeformationSpace
+    from ..space.build import default_cache_dir
+    from ..space.container import file_space_hash
 
-    cands = []
-    for h in hints:
+    cands, where = [], []
+    for h in [*hints, REPO_TEMPLATES]:
         if h is None:
             continue
         h = Path(h)
+        where.append(str(h))
         cands += [h] if h.is_file() else sorted(h.glob("*space*.npz"))
-    cands += sorted(REPO_TEMPLATES.glob("*space*.npz"))
+    if cache:
+        where.append(f"the cache {default_cache_dir()}")
+        cands += sorted(default_cache_dir().glob("*.npz"))
     seen = set()
     for c in cands:
         if c in seen or not c.exists():
             continue
         seen.add(c)
+        if file_space_hash(c) != space_hash:
+            continue
         try:
             sp = DeformationSpace.load(c)
         except FileFormatError:
@@ -113,9 +123,49 @@ def locate_space(space_hash: str, hints=()):
             log.info("deformation space %s: %s", space_hash, c)
             return sp
     raise MissingFileError(
-        f"deformation space {space_hash}: not found in {[str(c) for c in seen] or 'any hint'}; "
-        "pass --space with the space file the model was trained with"
+        f"deformation space {space_hash}: not found in {', '.join(dict.fromkeys(where))}; {_PASS_SPACE}"
     )
+
+
+def build_default_space(space_hash: str, recipe=None, template_hash=None, counts=None, cache_dir=None):
+    """Rebuild the space with hash ``space_hash`` from a committed default template, and cache it.
+
+    Args:
+        space_hash: the hash the result must have.
+        recipe: a checkpoint's ``space_recipe``
+            (``{"template": "wh", "template_hash", "counts", "k"}``, :func:`heartkit.template.defaults.space_recipe`).
+        template_hash, counts: without a recipe (older checkpoints), every default template whose
+            hash is ``template_hash`` is tried with these handle counts and k = 2.
+        cache_dir: where :func:`~heartkit.template.defaults.default_space` caches it (default: the space cache).
+    Returns:
+        the space, or None when no default template gives ``space_hash``.
+    """
+    from ..space.build import default_cache_dir
+    from ..template.defaults import default_space, default_template_hashes, default_template_path
+
+    hashes = default_template_hashes()
+    try:
+        if recipe:
+            tries = [(recipe["template"], [int(c) for c in recipe["counts"]], int(recipe["k"]))]
+            tries = tries if hashes.get(recipe["template"]) == recipe.get("template_hash") else []
+        else:
+            tries = [(v, sorted({int(c) for c in counts}), 2) for v, h in hashes.items() if h == template_hash and counts]
+    except (KeyError, TypeError, ValueError):  # a malformed recipe: nothing to rebuild from
+        tries = []
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    for variant, cs, k in tries:
+        log.warning("deformation space %s: building it once from %s (handles %s, k=%d; under a minute on 2 cores), "
+                    "cached in %s", space_hash, default_template_path(variant), cs, k, folder)
+        try:
+            sp = default_space(variant, cs, k=k, cache_dir=folder)
+        except InputError as e:
+            log.warning("deformation space %s: cannot build from the %r template (%s)", space_hash, variant, e)
+            continue
+        if sp.hash() == space_hash:
+            return sp
+        log.warning("deformation space %s: the %r template with handles %s, k=%d gives %s instead",
+                    space_hash, variant, cs, k, sp.hash())
+    return None
 
 
 class Predictor:
@@ -137,8 +187,10 @@ class Predictor:
 
         Args:
             checkpoint: path to the ``.pt`` file.
-            space: a DeformationSpace, a path to one, or None to look next to the
-                checkpoint and in ``templates/`` by the hash the checkpoint records.
+            space: a DeformationSpace, a path to one, or None to find it by the hash the
+                checkpoint records (:func:`locate_space`: next to the checkpoint, in ``templates/``,
+                in the space cache) or else rebuild it once from a committed default template
+                (:func:`build_default_space`, about a minute, then cached).
         """
         from ..nn.model import HeartDeformNet
         from ..space import DeformationSpace
@@ -156,7 +208,12 @@ class Predictor:
             try:
                 space = locate_space(want, [checkpoint.parent, checkpoint.parent.parent])
             except MissingFileError as e:
-                raise MissingFileError(f"{checkpoint}: {e}") from None
+                hc = payload.get("handle_counts") or []
+                space = build_default_space(want, payload.get("space_recipe"), payload.get("template_hash"), hc)
+                if space is None:
+                    why = str(e).removesuffix(f"; {_PASS_SPACE}")
+                    raise MissingFileError(f"{checkpoint}: {why}, and no committed default template rebuilds it; "
+                                           f"{_PASS_SPACE}") from None
         if space.hash() != want:
             raise MismatchError(f"{checkpoint}: trained with deformation space {want}, the given space is {space.hash()}")
         try:
@@ -228,17 +285,18 @@ class Predictor:
         """Predict every phase of a 4D series: a 4D NIfTI file, or a folder of ``phase_*/image.nii.gz``.
 
         Every phase uses the same template, so vertex ids correspond across time.
+        The series is checked first (:func:`heartkit.prediction.series.check_series`: every
+        phase on one voxel grid, at least two phases; a 3D file is one phase), so a bad
+        series fails before any phase is predicted.
         """
         from .._log import progress
         from ..io.nifti import read_nifti
+        from .series import check_series
 
         source = Path(source)
-        if source.is_dir():
-            phases = sorted(p for p in source.iterdir() if (p / "image.nii.gz").exists())
-            if not phases:
-                raise MissingFileError(f"{source}: no phase folders holding image.nii.gz")
-            return [self.predict_file(p / "image.nii.gz", modality, onto, onto_weights)
-                    for p in progress(phases, desc="phases")]
+        info = check_series(source)
+        if info.kind == "folder":
+            return [self.predict_file(f, modality, onto, onto_weights) for f in progress(info.files, desc="phases")]
         data, affine = read_nifti(source, ndim=(3, 4), dtype=np.float32)
         if data.ndim == 3:
             return [self.predict_array(data, affine, modality, str(source), onto, onto_weights)]

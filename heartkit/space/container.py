@@ -82,14 +82,8 @@ class DeformationSpace:
         return self.template.hash()
 
     def hash(self) -> str:
-        """Identifies this space (template + handle sets + k) for checkpoints."""
-        import hashlib
-
-        h = hashlib.sha256(self.template_hash.encode())
-        for c in self.counts:
-            h.update(self.handles[c].tobytes())
-        h.update(str(self.k).encode())
-        return h.hexdigest()[:16]
+        """Identifies this space (template + handle sets + k) for checkpoints (:func:`space_hash`)."""
+        return space_hash(self.template_hash, self.handles, self.k)
 
     def deform(self, P, count: int | None = None) -> np.ndarray:
         """Vertex positions ``V = W P`` for handle positions ``P``.
@@ -189,3 +183,25 @@ class DeformationSpace:
                 "(rebuild it with `heartkit space --template ...`)"
             )
         return sp
+
+
+def space_hash(template_hash: str, handles: dict, k: int) -> str:
+    """The 16-hex-digit identity of a space: its template's hash, every handle set (ids, int64) and ``k``."""
+    import hashlib
+
+    h = hashlib.sha256(str(template_hash).encode())
+    for c in sorted(int(c) for c in handles):
+        h.update(np.asarray(handles[c], np.int64).tobytes())
+    h.update(str(int(k)).encode())
+    return h.hexdigest()[:16]
+
+
+def file_space_hash(path) -> str | None:
+    """:func:`space_hash` of a saved space ``.npz``, read without loading W (``None``: not a readable space)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            counts = [int(c) for c in z["counts"]]
+            return space_hash(str(z["template_hash"]), {c: z[f"handles_{c}"] for c in counts}, int(z["k"]))
+    except Exception:  # not an npz, not a space, truncated: just not a candidate
+        return None
+

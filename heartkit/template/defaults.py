@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
-from ..errors import InputError, MissingFileError
+from ..errors import HeartkitError, InputError, MissingFileError
 from .core import Template, read_template
 
 #: the repository's ``templates/`` folder (the package is installed editable)
@@ -50,3 +51,37 @@ def default_space(variant: str = "wh", counts=(75, 600), k: int = 2, cache_dir=N
     from ..space import load_or_build_space
 
     return load_or_build_space(default_template(variant), counts, k=k, cache_dir=cache_dir)
+
+
+@lru_cache(maxsize=8)
+def _file_template_hash(path: str, mtime_ns: int, size: int) -> str:
+    return read_template(path).hash()
+
+
+def default_template_hashes() -> dict[str, str]:
+    """``{variant: Template.hash()}`` of the committed default templates that are present and readable."""
+    out = {}
+    for v in VARIANTS:
+        p = default_template_path(v)
+        try:
+            st = p.stat()
+            out[v] = _file_template_hash(str(p), st.st_mtime_ns, st.st_size)
+        except (OSError, HeartkitError):
+            continue
+    return out
+
+
+def space_recipe(space) -> dict | None:
+    """How :func:`default_space` rebuilds ``space``, as JSON-able ``{"template", "template_hash", "counts", "k"}``.
+
+    ``template`` is the variant (``"wh"`` / ``"mmwhs"``) whose committed template has the space's
+    template hash. None when there is none, or the space was moved onto another mesh (it has
+    ``handle_points``). Checkpoints record it, so a model finds its space on a fresh clone.
+    """
+    if space.handle_points:
+        return None
+    th = space.template_hash
+    for v, h in default_template_hashes().items():
+        if h == th:
+            return {"template": v, "template_hash": th, "counts": [int(c) for c in space.counts], "k": int(space.k)}
+    return None

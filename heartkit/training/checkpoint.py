@@ -4,6 +4,7 @@ Layout (only tensors and plain containers, so ``torch.load(weights_only=True)`` 
 
     {  # the model payload of HeartDeformNet.checkpoint_payload(): heartkit.nn.load_checkpoint reads it
        "kind", "version", "config", "state_dict", "space_hash", "template_hash", "handle_counts",
+       "space_recipe" (only for a default template's space: {"template": "wh", "template_hash", "counts", "k"}),
        "training": {
            "format": "heartkit.training", "version": 1,
            "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),

@@ -4,6 +4,7 @@ Examples::
 
     heartkit train --config my.yaml --out runs/r1
     heartkit train --config my.yaml --out runs/r1 --resume          # after an interruption
+    heartkit train --config real.yaml --out runs/ft --init pretrained/model.pt   # fine-tune a trained model
     heartkit train --config my.yaml --out runs/r1 --set train.epochs=5 --set data.size=32
     heartkit train --config my.yaml --out runs/r1 --nproc 2          # 2 processes (torchrun, DDP)
     heartkit train --print-default > my.yaml                         # every setting, documented
@@ -22,6 +23,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", metavar="CONFIG.yaml", help="training config (merged onto the packaged defaults)")
     p.add_argument("--out", metavar="RUN", help="run folder (checkpoints, log.csv, loss_curve.png, config.yaml)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    p.add_argument("--init", metavar="CKPT", default=None,
+                   help="fine-tune: start from this checkpoint's model weights (best.pt, last.pt or model.pt); "
+                        "optimiser, schedule and step count start fresh (= train.init)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one config value, e.g. train.epochs=5 (repeatable; values are YAML)")
     p.add_argument("--nproc", type=int, default=None, metavar="N",
@@ -39,11 +43,16 @@ def run(args) -> int:
         return 0
     if not args.out:
         raise InputError("--out: the run folder is required")
+    init = getattr(args, "init", None)
+    if init and args.resume:
+        raise InputError(f"--init: {init} cannot be combined with --resume (--resume continues the run in --out "
+                         "from its own last.pt; --init starts a new run from another model's weights)")
     if args.nproc and args.nproc > 1:
         from .ddp import launch
 
         argv = ["--out", args.out] + (["--config", args.config] if args.config else [])
         argv += ["--resume"] if args.resume else []
+        argv += ["--init", init] if init else []
         for o in args.overrides:
             argv += ["--set", o]
         return launch(args.nproc, argv)
@@ -51,12 +60,12 @@ def run(args) -> int:
     from .trainer import train
 
     cfg = load_config(args.config, args.overrides)
-    summary = train(cfg, args.out, resume=args.resume)
+    summary = train(cfg, args.out, resume=args.resume, init=init)
     import os
 
     if int(os.environ.get("RANK", "0")) == 0:
         keep = ("run", "epochs", "steps", "monitor", "best_value", "best_epoch", "stopped_early", "seconds",
-                "step_seconds_mean", "checkpoint", "device", "world_size", "ranks_in_sync")
+                "step_seconds_mean", "checkpoint", "device", "world_size", "ranks_in_sync", "init", "init_val")
         print(json.dumps({k: summary[k] for k in keep}, indent=2, default=str))
     return 0
 

@@ -103,7 +103,7 @@ def resolve_config(cfg) -> dict:
 
     * ``model``: every :class:`heartkit.nn.ModelConfig` field, ``input_size`` = ``data.size``;
     * ``loss``: every :class:`heartkit.losses.LossConfig` field (when that package is present);
-    * paths made absolute; ``augment`` checked by :class:`~heartkit.data.augment.AugmentConfig`.
+    * paths made absolute (``data.*``, ``space``, ``train.init``); ``augment`` checked by :class:`~heartkit.data.augment.AugmentConfig`.
     """
     from ..data.augment import AugmentConfig
 
@@ -119,6 +119,10 @@ def resolve_config(cfg) -> dict:
     cfg["space"] = _abs(cfg["space"])
     if not d["train"]:
         raise InputError("data.train: no training data given")
+    if t.get("init") is not None:
+        if not isinstance(t["init"], (str, Path)) or not str(t["init"]):
+            raise InputError(f"train.init: expected a checkpoint path or null, got {t['init']!r}")
+        t["init"] = _abs(t["init"])
     size = int(d["size"])
     m = dict(cfg["model"] or {})
     if "input_size" in m and int(m["input_size"]) != size:

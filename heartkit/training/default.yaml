@@ -9,7 +9,8 @@ data:
   size: 64                    # voxels per axis of the model's input cube (= model.input_size)
   fit: max                    # cube covers the image's longest extent (max) or the mean one (mean)
   modality: null              # ct | mr for every case; null = each case's subject.json
-  image_name: image.nii.gz    # file names in a case folder, or patterns with one '*' (id_image.nii.gz)
+  image_name: image.nii.gz    # file names in a case folder, or patterns with one '*' (*_image.nii.gz); a folder
+                              # without image_name files is read as the flat layout <id>_image.nii.gz, <id>_label.nii.gz
   label_name: label.nii.gz
   truth_name: truth.vtp       # ground-truth surfaces (world mm); absent = made from the labels
   max_points: 4000            # ground-truth points kept per case (fixed subset); null = all
@@ -90,6 +91,8 @@ train:
   early_stopping: 15          # stop after this many epochs without improvement; null = never
   monitor: val_loss           # val_loss | val_dice | train_loss (val_* fall back to train_loss without data.val)
   seed: 0                     # model init, sample order, augmentation, dropout
+  init: null                  # fine-tune: start from this checkpoint's weights (best.pt, last.pt, model.pt;
+                              # = --init); optimiser, schedule and steps start fresh; null = random init
   device: auto                # auto (CUDA when present) | cpu | cuda | cuda:N
   num_threads: 2              # torch intra-op threads (per process: divided among local processes)
   channels_last: true         # CPU: channels-last 3D tensors for the CNN (oneDNN convolutions, ~1.2-1.4x faster steps)

@@ -8,6 +8,10 @@ before every step. Nothing depends on how many times the process was started,
 so a run resumed from its last checkpoint ends exactly where an uninterrupted run
 ends (bitwise on CPU with ``train.deterministic`` and the same thread count).
 
+Fine-tuning (``train.init``, ``heartkit train --init CKPT``): a new run starts from another
+model's weights (:mod:`heartkit.training.finetune`); optimiser, schedule and step count start fresh,
+and the validation loss of those weights is measured once before the first step (``init_val``).
+
 Run folder (written by rank 0 only, every file atomically): ``config.yaml``
 (resolved), ``last.pt`` (every epoch, and every ``train.checkpoint_every`` steps),
 ``best.pt`` (best monitored value), ``log.csv``, ``loss_curve.png``, ``summary.json``.
@@ -181,7 +185,7 @@ def _plot(history: list[dict], out: Path) -> None:
 
 
 class _Run:
-    def __init__(self, cfg: dict, out: Path, info: ddp.DistInfo, model_fn, loss_fn, stop_after_steps):
+    def __init__(self, cfg: dict, out: Path, info: ddp.DistInfo, model_fn, loss_fn, stop_after_steps, init=None):
         from torch.utils.data import DistributedSampler
 
         from ..data import CaseDataset
@@ -205,6 +209,10 @@ class _Run:
         _seed_everything(self.seed)
         self.model = (model_fn or _default_model)(cfg["model"], self.space, info.device)
         self.model.to(info.device)
+        if init:  # fine-tuning: checked before the run folder is touched
+            from .finetune import load_init
+
+            load_init(self.model, init, self.space_hash, cfg["model"])
         self.channels_last = bool(t.get("channels_last")) and info.device.type == "cpu"
         if self.channels_last:  # oneDNN's 3D convolutions (and their backward) are much faster channels-last on CPU
             self.model.to(memory_format=torch.channels_last_3d)
@@ -233,7 +241,7 @@ class _Run:
         self.faces, self.vregion = tpl.faces, tpl.region
         self.state = {"epoch": 0, "batch": 0, "step": 0, "history": [], "best": None, "best_epoch": None,
                       "bad_epochs": 0, "sums": {}, "n": 0, "step_time": 0.0, "data_time": 0.0, "elapsed": 0.0,
-                      "finished": False, "stopped_early": False, "world": info.world}
+                      "finished": False, "stopped_early": False, "world": info.world, "init_val": None}
 
     # ---------------------------------------------------------------- checkpoints
     def save(self, name: str = LAST) -> None:
@@ -261,6 +269,8 @@ class _Run:
             t["max_steps"] and st["step"] >= int(t["max_steps"])) or bool(
             t.get("max_minutes") and st["elapsed"] >= float(t["max_minutes"]) * 60.0)
         old, diff = tr["config"], []
+        # train.init only matters when a run starts: keep the value the run started with
+        self.cfg["train"]["init"] = (old.get("train") or {}).get("init")
         for sec, val in self.cfg.items():
             o = old.get(sec)
             if isinstance(val, dict) and isinstance(o, dict):
@@ -472,6 +482,8 @@ class _Run:
             "checkpoint": str(self.out / BEST),
             "last_checkpoint": str(self.out / LAST),
             "space": self.cfg["space"],
+            "init": self.t.get("init"),
+            "init_val": st.get("init_val"),
             "space_hash": self.space_hash,
             "device": str(self.info.device),
             "world_size": self.info.world,
@@ -487,7 +499,8 @@ class _Run:
         return s
 
 
-def train(config, out_dir, resume: bool = False, *, model_fn=None, loss_fn=None, stop_after_steps: int | None = None) -> dict:
+def train(config, out_dir, resume: bool = False, *, init=None, model_fn=None, loss_fn=None,
+          stop_after_steps: int | None = None) -> dict:
     """Train the mesh-deformation network.
 
     Args:
@@ -497,6 +510,10 @@ def train(config, out_dir, resume: bool = False, *, model_fn=None, loss_fn=None,
             unless ``resume``).
         resume: continue from ``out_dir/last.pt`` (a finished run returns its summary;
             no checkpoint yet starts afresh).
+        init: fine-tune: start from the weights of this checkpoint (a training ``best.pt`` /
+            ``last.pt`` or a weights-only ``model.pt``; sets ``train.init``, recorded in the
+            saved config). Refused with ``resume``. ``train.init`` in the config does the same,
+            but only when the run starts: a resumed run continues from its own ``last.pt``.
         model_fn: ``(model_cfg dict, space, device) -> nn.Module`` (default
             :class:`heartkit.nn.HeartDeformNet`), for experiments and tests.
         loss_fn: ``(out, batch) -> (loss, {term: float})`` (default
@@ -506,17 +523,25 @@ def train(config, out_dir, resume: bool = False, *, model_fn=None, loss_fn=None,
     Returns:
         a summary dict (also ``out_dir/summary.json``): epochs, steps, best value and
         epoch, final log row, seconds, mean step seconds, checkpoint paths, device,
-        world size, and the parameter fingerprint of every rank (``ranks_in_sync``).
+        world size, the parameter fingerprint of every rank (``ranks_in_sync``), ``init``
+        and ``init_val`` (validation means of the initial weights, fine-tuning with ``data.val`` only).
     Multi-process: run under ``torchrun``; see :mod:`heartkit.training.ddp`.
     """
+    if init is not None and resume:
+        raise InputError(f"init: {init} cannot be combined with resume (resume continues the run's own last.pt; "
+                         "init starts a new run from another model's weights)")
     cfg = resolve_config(config)
+    if init is not None:
+        cfg["train"]["init"] = str(Path(init).expanduser().resolve())
     out = Path(out_dir).expanduser().resolve()
     info = ddp.setup(cfg["train"]["device"])
     try:
         has_run = (out / LAST).exists()
         if has_run and not resume:
             raise OutputExistsError(f"{out}: already holds a training run (pass --resume to continue it, or choose another --out)")
-        run = _Run(cfg, out, info, model_fn, loss_fn, stop_after_steps)  # reads data and space: fails before any write
+        start = None if (resume and has_run) else cfg["train"]["init"]
+        # reads the space and the init checkpoint, checks the data: fails before any write
+        run = _Run(cfg, out, info, model_fn, loss_fn, stop_after_steps, init=start)
         if info.is_main:
             out.mkdir(parents=True, exist_ok=True)
         if resume and has_run:
@@ -525,6 +550,10 @@ def train(config, out_dir, resume: bool = False, *, model_fn=None, loss_fn=None,
             log.info("%s: no checkpoint to resume from; starting a new run", out)
         if info.is_main:
             save_config(cfg, out / "config.yaml")
+        if start and run.val_ds is not None:
+            run.state["init_val"] = run.validate()
+            log.info("initial weights (%s): %s", start, ", ".join(f"{k} {v:.4g}" for k, v in run.state["init_val"].items()
+                                                                   if k in ("val_loss", "val_dice_wh")))
         if run.state["finished"]:
             log.info("%s: this run already finished", out)
         return run.run()

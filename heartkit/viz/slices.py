@@ -49,6 +49,12 @@ def _axis_aligned(affine) -> np.ndarray:
     return A
 
 
+def _is_ras(affine) -> bool:
+    """True when ``affine`` is diagonal with positive spacings (voxel axes along +R, +A, +S)."""
+    M = np.asarray(affine, np.float64)[:3, :3]
+    return bool(np.abs(M - np.diag(np.diag(M))).max() <= 1e-6 * np.abs(M).max() and (np.diag(M) > 0).all())
+
+
 def _plane(vol: np.ndarray, A: np.ndarray, plane: str, index: int):
     """(2D array to show with origin='lower', its extent [x0, x1, y0, y1] in mm, (flip x, flip y) for
     the radiological display, axis labels)."""
@@ -80,8 +86,9 @@ def slice_figure(image, labels=None, affine=None, index=None, planes=PLANES, win
     Args:
         image: ``(I, J, K)`` volume (voxel frame), e.g. CT HU or MR a.u.; may be ``None`` with labels.
         labels: ``(I, J, K)`` integer labels 0..7 of the same shape (optional).
-        affine: ``(4, 4)`` axis-aligned voxel -> world mm (default: identity, 1 mm voxels).
-        index: ``(i, j, k)`` voxel where the three planes cross (default: the labels' centroid, or the centre).
+        affine: ``(4, 4)`` axis-aligned voxel -> world mm, any axis codes (shown reoriented to RAS;
+            default: identity, 1 mm voxels).
+        index: ``(i, j, k)`` voxel (of the arrays as given) where the three planes cross (default: the labels' centroid, or the centre).
         planes: a subset of ``("axial", "coronal", "sagittal")``.
         window: ``(low, high)`` display range (default :func:`default_window`).
         modality: ``"ct"`` picks the soft-tissue CT window.
@@ -106,6 +113,15 @@ def slice_figure(image, labels=None, affine=None, index=None, planes=PLANES, win
     for p in planes:
         if p not in PLANES:
             raise InputError(f"planes: unknown plane {p!r} (known: {list(PLANES)})")
+    if affine is not None and not _is_ras(affine):  # any axis codes are shown in the radiological RAS layout
+        from ..frames import reorient, voxel_to_world, world_to_voxel
+
+        old = np.asarray(affine, np.float64)
+        arrs, affine = reorient([a for a in (vol, lab) if a is not None], old, "RAS")
+        vol, lab = (arrs.pop(0) if vol is not None else None), (arrs.pop(0) if lab is not None else None)
+        ref = vol if vol is not None else lab
+        if index is not None:  # the same voxel, in the new order
+            index = np.round(world_to_voxel(voxel_to_world(np.asarray(index, float)[None], old), affine)[0])
     A = _axis_aligned(np.eye(4) if affine is None else affine)
     if index is None:
         if lab is not None and (lab > 0).any():

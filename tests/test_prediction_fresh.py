@@ -1,0 +1,218 @@
+"""The documented ``heartkit predict ... --checkpoint pretrained/model.pt`` works on a fresh clone.
+
+A fresh clone has no deformation space anywhere: ``Predictor.from_checkpoint`` rebuilds it once
+from the committed default template into the space cache (``$HEARTKIT_CACHE/spaces``) and finds
+it there afterwards. The whole module shares ONE empty cache folder, filled by the first CLI run
+(the only real build, 10 s to a minute on 2 cores); the API tests that start from an empty cache
+of their own stand the build in with the space that run cached.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+PRE = ROOT / "pretrained"
+CASE = ROOT / "data_synthetic" / "ct" / "case_000"
+BUILDING = "building it once"
+
+pytestmark = pytest.mark.skipif(not (PRE / "model.pt").exists(), reason="pretrained/model.pt is not committed")
+
+
+def documented_predict(readme: Path) -> list[str]:
+    """The first ``heartkit predict`` line of ``readme``'s code blocks, ``[optional]`` parts dropped, as argv."""
+    for line in readme.read_text().splitlines():
+        if line.strip().startswith("heartkit predict"):
+            return shlex.split(re.sub(r"\s*\[[^\]]*\]", "", line.strip()))
+    raise AssertionError(f"{readme}: documents no `heartkit predict` command")
+
+
+def run_cli(argv: list[str], cwd: Path, cache: Path) -> tuple[subprocess.CompletedProcess, float]:
+    """``argv`` (starting with ``heartkit``) as a user's shell runs it: the venv's console script, in ``cwd``."""
+    assert argv[0] == "heartkit"
+    exe = Path(sys.executable).parent / "heartkit"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "heartkit.cli"]
+    env = dict(os.environ, HEARTKIT_CACHE=str(cache), HEARTKIT_NO_PROGRESS="1")
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd + argv[1:], cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
+    return p, time.perf_counter() - t0
+
+
+def workdir(root: Path) -> Path:
+    """A folder laid out like the checkout for the documented commands (links to the real files)."""
+    root.mkdir(parents=True)
+    for name in ("data_synthetic", "pretrained"):
+        (root / name).symlink_to(ROOT / name)
+    for name in ("image.nii.gz", "subject.json"):  # README's generic `heartkit predict image.nii.gz ...`
+        (root / name).symlink_to(CASE / name)
+    return root
+
+
+def wh_dice_of_written(path: Path) -> float:
+    """Whole-heart Dice of a written world-mm mesh against ``data_synthetic/ct/case_000/label.nii.gz``."""
+    from heartkit.io.mesh import read_mesh
+    from heartkit.io.nifti import read_nifti
+    from heartkit.metrics.dice import dice
+    from heartkit.metrics.voxelize import mesh_to_labels
+
+    m = read_mesh(path)
+    assert m.field_data["heartkit_frame"][0] == "world"
+    lab, aff = read_nifti(CASE / "label.nii.gz")
+    F = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
+    pl = mesh_to_labels(np.asarray(m.points), F, np.asarray(m.point_data["RegionId"]), lab.shape, aff)
+    return float(dice(pl, lab)["WH"])
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory) -> Path:
+    """The module's one space cache: empty here, filled by :func:`first_run`."""
+    return tmp_path_factory.mktemp("heartkit_cache")
+
+
+@pytest.fixture(scope="module")
+def first_run(cache, tmp_path_factory):
+    """pretrained/README.md's command, on an empty cache: builds the space (the module's only build)."""
+    assert not any(cache.rglob("*.npz"))
+    cwd = workdir(tmp_path_factory.mktemp("fresh") / "clone")
+    proc, secs = run_cli(documented_predict(PRE / "README.md"), cwd, cache)
+    return proc, secs, cwd
+
+
+@pytest.fixture
+def heartkit_cache(cache, monkeypatch) -> Path:
+    """This process uses the module's (filled) cache."""
+    monkeypatch.setenv("HEARTKIT_CACHE", str(cache))
+    return cache
+
+
+def test_pretrained_readme_command_on_a_fresh_clone(first_run, cache):
+    proc, secs, cwd = first_run
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert documented_predict(PRE / "README.md")[1:] == [
+        "predict", "data_synthetic/ct/case_000/image.nii.gz", "--checkpoint", "pretrained/model.pt", "--out", "pred/"]
+    warn = [ln for ln in proc.stderr.splitlines() if BUILDING in ln]
+    assert len(warn) == 1 and warn[0].startswith("WARNING") and str(cache / "spaces") in warn[0], proc.stderr
+    files = sorted(cache.rglob("*.npz"))
+    assert [f.parent for f in files] == [cache / "spaces"], files
+    out = cwd / "pred"
+    for b in (1, 2, 3):
+        assert (out / f"mesh_block{b}.vtp").exists() and (out / f"mesh_S_block{b}.vtp").exists()
+    # world mm, on the image: the last block's S overlaps the label map like the recorded metrics say
+    assert wh_dice_of_written(out / "mesh_S_block3.vtp") > 0.8
+    assert wh_dice_of_written(out / "mesh_block3.vtp") > 0.8
+    print(f"fresh clone: predict with the space build {secs:.1f} s")
+
+
+def test_readme_command_then_finds_the_space_in_the_cache(first_run, cache, tmp_path):
+    assert first_run[0].returncode == 0, first_run[0].stderr[-3000:]
+    argv = documented_predict(ROOT / "README.md")
+    assert argv[1:] == ["predict", "image.nii.gz", "--checkpoint", "pretrained/model.pt", "--out", "pred/"]
+    cwd = workdir(tmp_path / "clone")
+    proc, secs = run_cli(argv, cwd, cache)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert BUILDING not in proc.stderr and "space for wh_template" not in proc.stderr, proc.stderr
+    (cached,) = cache.rglob("*.npz")
+    assert f"deformation space 764f532c6dd69e88: {cached}" in proc.stderr, proc.stderr
+    assert wh_dice_of_written(cwd / "pred" / "mesh_S_block3.vtp") > 0.8
+    print(f"second run (space from the cache): {secs:.1f} s, first {first_run[1]:.1f} s")
+
+
+def test_space_file_hash_matches_the_loaded_space(first_run, cache):
+    from heartkit.space.container import file_space_hash as _space_file_hash
+    from heartkit.space import DeformationSpace
+
+    (cached,) = cache.rglob("*.npz")
+    assert _space_file_hash(cached) == DeformationSpace.load(cached).hash() == "764f532c6dd69e88"
+    assert _space_file_hash(CASE / "label.nii.gz") is None
+
+
+@pytest.fixture
+def stand_in_build(first_run, cache, tmp_path, monkeypatch):
+    """An EMPTY cache for this process; ``default_space`` (the slow build) answers with the module's cached space."""
+    from heartkit.space import DeformationSpace
+    from heartkit.template import defaults
+
+    (cached,) = cache.rglob("*.npz")
+    built = DeformationSpace.load(cached)
+    calls = []
+
+    def fake_default_space(variant="wh", counts=(75, 600), k=2, cache_dir=None):
+        calls.append((variant, list(counts), k, Path(cache_dir)))
+        return built
+
+    empty = tmp_path / "empty_cache"
+    monkeypatch.setenv("HEARTKIT_CACHE", str(empty))
+    monkeypatch.setattr(defaults, "default_space", fake_default_space)
+    return calls, empty / "spaces"
+
+
+def test_predictor_from_checkpoint_with_an_empty_cache(stand_in_build, caplog, monkeypatch):
+    """The old pretrained checkpoint (no recipe): template hash + handle counts pick the wh template."""
+    from heartkit.prediction import Predictor
+
+    calls, folder = stand_in_build
+    monkeypatch.chdir(ROOT)
+    with caplog.at_level(logging.WARNING, logger="heartkit"):
+        pred = Predictor.from_checkpoint("pretrained/model.pt")
+    assert calls == [("wh", [75, 600], 2, folder)]
+    assert pred.space.hash() == "764f532c6dd69e88" and pred.model.handle_counts == (75, 75, 600)
+    (rec,) = [r for r in caplog.records if BUILDING in r.getMessage()]
+    assert rec.levelno == logging.WARNING and str(folder) in rec.getMessage()
+    p = pred.predict_file(CASE / "image.nii.gz")
+    assert p.mesh(-1, "S").n_points == pred.space.template.n_vertices
+
+
+def test_new_checkpoints_record_the_recipe_and_use_it(stand_in_build, tmp_path):
+    import torch
+
+    from heartkit.prediction import Predictor
+    from heartkit.template.defaults import default_template
+
+    calls, folder = stand_in_build
+    old = Predictor.from_checkpoint(PRE / "model.pt")  # through the stand-in
+    payload = old.model.checkpoint_payload()
+    recipe = {"template": "wh", "template_hash": default_template("wh").hash(), "counts": [75, 600], "k": 2}
+    assert payload["space_recipe"] == recipe
+    del payload["template_hash"]  # the recipe alone must do
+    payload["handle_counts"] = [75, 75, 75]
+    torch.save(payload, tmp_path / "model.pt")
+    calls.clear()
+    pred = Predictor.from_checkpoint(tmp_path / "model.pt")
+    assert calls == [("wh", [75, 600], 2, folder)] and pred.model.handle_counts == (75, 75, 75)
+
+
+def test_checkpoint_whose_space_nothing_rebuilds(heartkit_cache, tmp_path, capsys):
+    """Space hash unknown everywhere: one line naming the checkpoint and --space (the cached wh space is not it)."""
+    import torch
+
+    from heartkit.cli import main
+    from heartkit.errors import MissingFileError
+    from heartkit.prediction import Predictor
+
+    payload = torch.load(PRE / "model.pt", map_location="cpu", weights_only=True)
+    payload["space_hash"] = "0123456789abcdef"
+    ckpt = tmp_path / "lost" / "model.pt"
+    ckpt.parent.mkdir()
+    torch.save(payload, ckpt)
+    with pytest.raises(MissingFileError) as e:
+        Predictor.from_checkpoint(ckpt)
+    msg = str(e.value)
+    assert msg.startswith(f"{ckpt}: deformation space 0123456789abcdef: not found in ") and "\n" not in msg, msg
+    assert str(heartkit_cache / "spaces") in msg and "no committed default template rebuilds it" in msg
+    assert msg.endswith("pass --space with the space file the model was trained with"), msg
+    capsys.readouterr()
+    rc = main(["predict", str(CASE / "image.nii.gz"), "--checkpoint", str(ckpt), "--out", str(tmp_path / "pred")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and err[-1] == f"heartkit predict: error: {msg}", err
+    assert not (tmp_path / "pred").exists()
