@@ -1,8 +1,8 @@
 # resolved heartkit training config (every value the run used)
 data:
-  train: [/work/main/runs/demo/data/train_ct, /work/main/runs/demo/data/train_mr,
-    /work/main/runs/demo/data/train_crop]
-  val: /work/main/runs/demo/data/val
+  train: [/work/main/runs/ship/data/train_ct, /work/main/runs/ship/data/train_mr,
+    /work/main/runs/ship/data/train_crop]
+  val: [/work/main/runs/ship/data/val_ct, /work/main/runs/ship/data/val_mr, /work/main/runs/ship/data/val_4d]
   size: 64
   fit: max
   modality: null
@@ -27,7 +27,7 @@ augment:
   crop_prob: 0.1
   crop_start: [0.0, 0.3333]
   crop_end: [0.75, 1.0]
-space: /work/main/runs/demo/space.npz
+space: /work/main/runs/ship/space.npz
 model:
   input_size: 64
   in_channels: 1
@@ -72,5 +72,5 @@ optim:
 scheduler: {kind: cosine, warmup_steps: 20, factor: 0.5, patience: 5, min_lr: 1.0e-05,
   threshold: 0.0001}
 train: {epochs: 400, batch_size: 2, early_stopping: null, monitor: val_dice, seed: 0,
-  device: auto, num_threads: 2, channels_last: true, deterministic: false, checkpoint_every: 0,
-  val_dice: true, max_steps: null, max_minutes: 15.0, find_unused_parameters: true}
+  init: null, device: auto, num_threads: 2, channels_last: true, deterministic: false,
+  checkpoint_every: 0, val_dice: true, max_steps: null, max_minutes: 45.0, find_unused_parameters: true}

@@ -11,8 +11,8 @@ from heartkit.phantom.crop import FRACTION
 
 @pytest.mark.parametrize("side", ["top", "bottom"])
 def test_crop_removes_image_not_truth(side):
-    full = generate_subject(12, size=48)
-    cut = generate_subject(12, size=48, crop=side)
+    full = generate_subject(12, size=48, scanner=False)  # the crop acts on the render grid (RAS, k superior)
+    cut = generate_subject(12, size=48, crop=side, scanner=False)
     c = cut.crop
     assert c["side"] == side and c["axis"] == 2
     assert cut.image.shape[:2] == full.image.shape[:2] and cut.image.shape[2] < full.image.shape[2]

@@ -14,14 +14,16 @@ def _core(labels, l, r=2):
 
 
 def test_ct_values_follow_method_section_8():
-    s = generate_subject(1, size=64, modality="ct")
+    s = generate_subject(1, size=64, modality="ct", scanner=False)
     img, lab, p = s.image, s.labels, s.params["ct"]
     lv = np.median(img[_core(lab, 3)])
     myo = np.median(img[_core(lab, 1, 1)])
     assert 250 <= lv <= 450 and abs(lv - p["blood_left"]) < 15
     assert 80 - 20 <= myo <= 140 + 20  # blur mixes the 3-voxel wall a little with blood and fat
     rv = np.median(img[_core(lab, 5, 1)])
-    assert 250 - 15 <= rv <= lv + 15  # right heart no brighter than the left
+    # contrast timing: the right heart is 0.35-1.25 times the left (at least 120 HU)
+    want = max(120.0, p["blood_left"] * p["right_enhancement"])
+    assert abs(rv - want) < 25, (rv, want)
     assert img.min() >= -1024 and np.all(img == np.round(img))
     lung = np.median(img[img < -600])
     assert -900 <= lung <= -780

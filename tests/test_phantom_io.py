@@ -27,11 +27,16 @@ def test_folder_layout_and_dtypes(written):
     img = nib.load(folder / "image.nii.gz")
     lab = nib.load(folder / "label.nii.gz")
     assert img.get_data_dtype() == np.int16 and lab.get_data_dtype() == np.uint8
-    assert nib.aff2axcodes(img.affine) == ("R", "A", "S")
+    # stored in the subject's own axis codes; the affine says so and keeps world mm
+    assert "".join(nib.aff2axcodes(img.affine)) == s.params["scanner"]["axcodes"]
+    np.testing.assert_allclose(img.affine, s.affine, atol=1e-5)
     np.testing.assert_array_equal(np.asanyarray(img.dataobj), s.image.astype(np.int16))
     np.testing.assert_array_equal(np.asanyarray(lab.dataobj), s.labels)
-    sp = FOV_MM / 47
-    np.testing.assert_allclose(np.diag(img.affine)[:3], [sp, sp, sp])
+    sp = s.params["scanner"]["fov_mm"] / 47  # CT slices are finer than the 48-voxel render grid: isotropic
+    np.testing.assert_allclose(np.sort(np.abs(img.affine[:3, :3]).sum(0)), [sp, sp, sp], rtol=1e-5)
+    ras = generate_subject(7, size=48, modality="ct", scanner=False)
+    assert nib.aff2axcodes(ras.affine) == ("R", "A", "S")
+    np.testing.assert_allclose(np.diag(ras.affine)[:3], [FOV_MM / 47] * 3)
     meta = json.loads((folder / "subject.json").read_text())
     assert meta["seed"] == 7 and meta["modality"] == "ct" and len(meta["caps"]) == 9
     json.dumps(s.params)  # JSON-able

@@ -36,7 +36,7 @@ def test_volume_curves(seed):
     frame_es = es * T
     assert abs(np.argmin(lv) - frame_es) <= 1.0, (lv, es)
     ef = 1.0 - lv.min() / lv.max()
-    assert 0.55 <= ef <= 0.65, ef
+    assert abs(ef - sample_params(seed)["motion"]["lv_ef"]) < 0.05, ef  # the drawn EF, measured on 48^3 labels
     assert np.argmax(lv) == 0  # end-diastole is phase 0
     assert abs(np.argmax(la) - frame_es) <= 1.0, (la, es)
     assert np.max(np.abs(myo / myo[0] - 1)) < 0.06, myo

@@ -32,7 +32,7 @@ def test_slices_png_and_overlay(subj, tmp_path):
 
 
 def test_slices_of_a_cropped_volume_and_errors():
-    s = generate_subject(2, size=36, crop="top")
+    s = generate_subject(2, size=36, crop="top", scanner=False)
     fig = slice_figure(s.image, s.labels, s.affine, planes=("coronal",))
     ax = fig.axes[0]
     lo, hi = sorted(ax.get_ylim())

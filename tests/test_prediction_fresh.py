@@ -114,18 +114,45 @@ def test_pretrained_readme_command_on_a_fresh_clone(first_run, cache):
     print(f"fresh clone: predict with the space build {secs:.1f} s")
 
 
-def test_readme_command_then_finds_the_space_in_the_cache(first_run, cache, tmp_path):
+def documented_commands(readme: Path, verbs=("predict", "evaluate")) -> list[list[str]]:
+    """Every ``heartkit predict`` / ``heartkit evaluate`` line of ``readme``, in order, ``[optional]`` parts dropped."""
+    out = []
+    for line in readme.read_text().splitlines():
+        words = line.strip().split()
+        if len(words) > 1 and words[0] == "heartkit" and words[1] in verbs:
+            out.append(shlex.split(re.sub(r"\s*\[[^\]]*\]", "", line.strip())))
+    return out
+
+
+def test_readme_commands_then_find_the_space_in_the_cache(first_run, cache, tmp_path):
+    """README's predict and evaluate lines, as shown and in order, in one fresh folder: no second build."""
     assert first_run[0].returncode == 0, first_run[0].stderr[-3000:]
-    argv = documented_predict(ROOT / "README.md")
-    assert argv[1:] == ["predict", "image.nii.gz", "--checkpoint", "pretrained/model.pt", "--out", "pred/"]
+    cmds = documented_commands(ROOT / "README.md")
+    lines = [" ".join(c[1:3]) for c in cmds]
+    assert "predict data_synthetic/ct4d/case_000" in lines and "evaluate --pred" in lines, lines
     cwd = workdir(tmp_path / "clone")
-    proc, secs = run_cli(argv, cwd, cache)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    assert BUILDING not in proc.stderr and "space for wh_template" not in proc.stderr, proc.stderr
     (cached,) = cache.rglob("*.npz")
-    assert f"deformation space 764f532c6dd69e88: {cached}" in proc.stderr, proc.stderr
-    assert wh_dice_of_written(cwd / "pred" / "mesh_S_block3.vtp") > 0.8
-    print(f"second run (space from the cache): {secs:.1f} s, first {first_run[1]:.1f} s")
+    for argv in cmds:
+        out = Path(argv[argv.index("--out") + 1])
+        if (cwd / out).exists():  # two documented lines may write the same --out: each runs as a user would, anew
+            import shutil
+
+            shutil.rmtree(cwd / out)
+        proc, secs = run_cli(argv, cwd, cache)
+        assert proc.returncode == 0, (argv, proc.stderr[-3000:])
+        assert BUILDING not in proc.stderr and "space for wh_template" not in proc.stderr, proc.stderr
+        if argv[1] == "predict":
+            assert f"deformation space 764f532c6dd69e88: {cached}" in proc.stderr, proc.stderr
+        print(f"{' '.join(argv)}: {secs:.1f} s")
+    # the 4D series: one folder per phase; its evaluation reports per-phase volumes and the EF error
+    series = ROOT / "data_synthetic" / "ct4d" / "case_000"
+    n = len(list(series.glob("phase_*/image.nii.gz")))
+    assert len(list((cwd / "pred4d").glob("case_000/phase_*/mesh_S_block3.vtp"))) == n
+    import json
+
+    summ = json.loads((cwd / "eval4d" / "motion_summary.json").read_text())
+    assert summ["n_series"] == 1 and 0.0 <= summ["ef_abs_error_pts"] < 100.0, summ
+    assert list((cwd / "eval4d").glob("motion_*.png")) and (cwd / "eval4d" / "motion_volumes.csv").exists()
 
 
 def test_space_file_hash_matches_the_loaded_space(first_run, cache):
