@@ -109,18 +109,29 @@ def test_pretrained_readme_command_on_a_fresh_clone(first_run, cache):
     for b in (1, 2, 3):
         assert (out / f"mesh_block{b}.vtp").exists() and (out / f"mesh_S_block{b}.vtp").exists()
     # world mm, on the image: the last block's S overlaps the label map like the recorded metrics say
-    assert wh_dice_of_written(out / "mesh_S_block3.vtp") > 0.8
-    assert wh_dice_of_written(out / "mesh_block3.vtp") > 0.8
+    import json
+
+    recorded = json.loads((PRE / "metrics.json").read_text())["data_synthetic"]["ct/case_000"]
+    assert wh_dice_of_written(out / "mesh_S_block3.vtp") == pytest.approx(recorded, abs=0.005)
+    assert wh_dice_of_written(out / "mesh_block3.vtp") > recorded - 0.05
     print(f"fresh clone: predict with the space build {secs:.1f} s")
 
 
 def documented_commands(readme: Path, verbs=("predict", "evaluate")) -> list[list[str]]:
-    """Every ``heartkit predict`` / ``heartkit evaluate`` line of ``readme``, in order, ``[optional]`` parts dropped."""
+    """``heartkit predict`` / ``evaluate`` lines of ``readme``, in order, ``[optional]`` parts dropped.
+
+    All of those of the code block that uses the committed model on ``data_synthetic/``, then the
+    ``predict`` line of the command-line synopsis (its ``evaluate`` line names a placeholder cohort).
+    """
+    blocks = re.findall(r"```(?:bash|sh)?\n(.*?)```", readme.read_text(), flags=re.S)
+    usage = next(b for b in blocks if "data_synthetic/ct4d" in b)
+    synopsis = next(b for b in blocks if "heartkit demo" in b and "heartkit phantom" in b)
     out = []
-    for line in readme.read_text().splitlines():
-        words = line.strip().split()
-        if len(words) > 1 and words[0] == "heartkit" and words[1] in verbs:
-            out.append(shlex.split(re.sub(r"\s*\[[^\]]*\]", "", line.strip())))
+    for block, allowed in ((usage, verbs), (synopsis, ("predict",))):
+        for line in block.splitlines():
+            words = line.strip().split()
+            if len(words) > 1 and words[0] == "heartkit" and words[1] in allowed:
+                out.append(shlex.split(re.sub(r"\s*\[[^\]]*\]", "", line.strip())))
     return out
 
 
@@ -150,7 +161,7 @@ def test_readme_commands_then_find_the_space_in_the_cache(first_run, cache, tmp_
     assert len(list((cwd / "pred4d").glob("case_000/phase_*/mesh_S_block3.vtp"))) == n
     import json
 
-    summ = json.loads((cwd / "eval4d" / "motion_summary.json").read_text())
+    summ = json.loads((cwd / "eval4d" / "motion_summary.json").read_text())["summary"]
     assert summ["n_series"] == 1 and 0.0 <= summ["ef_abs_error_pts"] < 100.0, summ
     assert list((cwd / "eval4d").glob("motion_*.png")) and (cwd / "eval4d" / "motion_volumes.csv").exists()
 
