@@ -161,8 +161,10 @@ def test_readme_commands_then_find_the_space_in_the_cache(first_run, cache, tmp_
     assert len(list((cwd / "pred4d").glob("case_000/phase_*/mesh_S_block3.vtp"))) == n
     import json
 
-    summ = json.loads((cwd / "eval4d" / "motion_summary.json").read_text())["summary"]
-    assert summ["n_series"] == 1 and 0.0 <= summ["ef_abs_error_pts"] < 100.0, summ
+    motion = json.loads((cwd / "eval4d" / "motion_summary.json").read_text())
+    assert {r["series"] for r in motion["series"]} == {"case_000"}  # one series (its S and V meshes)
+    for r in motion["series"]:
+        assert len(r["volumes_ml"]["pred"]["LV"]) == n and 0.0 <= r["ef"]["LV"]["abs_error_pts"] < 100.0, r
     assert list((cwd / "eval4d").glob("motion_*.png")) and (cwd / "eval4d" / "motion_volumes.csv").exists()
 
 
