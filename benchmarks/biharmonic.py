@@ -1,7 +1,7 @@
 """Biharmonic-coordinates benchmark: heartkit's solver against libigl's, on the same tet mesh, in one run.
 
-Tet mesh: the union surface of the original HeartDeformNets ``wh_template.vtp``
-(from ``../shared``) tetrahedralised to about 20k vertices; a sphere when that
+Tet mesh: the union surface of the kit's committed whole-heart template
+``templates/wh_template.vtp`` tetrahedralised to about 20k vertices; a sphere when that
 file is absent. 600 handles by farthest-point sampling on the surface, k = 2.
 Checks that the solvers agree to 1e-6 in every entry, prints their times (wall
 and CPU; best of ``--repeat`` rounds, each round runs every solver once), the
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-WH = ROOT.parent / "shared" / "data" / "heartdeformnets" / "wh_template.vtp"
+WH = ROOT / "templates" / "wh_template.vtp"
 
 
 def surface():

@@ -57,8 +57,8 @@ class AugmentConfig:
             (0.03 is about 1 voxel of a 64^3 cube).
         crop_prob: probability of a random crop.
         crop_start: ``[lo, hi]`` fraction of each axis where the kept box starts
-            (METHOD: within the first third).
-        crop_end: ``[lo, hi]`` fraction where it ends (METHOD: within the last quarter).
+            (the paper: within the first third).
+        crop_end: ``[lo, hi]`` fraction where it ends (the paper: within the last quarter).
     """
 
     intensity_scale: list = field(default_factory=lambda: [0.9, 1.1])

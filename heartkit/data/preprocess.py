@@ -1,4 +1,4 @@
-"""Pre-processing to the model's cube: resampling and intensity normalisation (METHOD section 5).
+"""Pre-processing to the model's cube: resampling and intensity normalisation (Kong & Shadden 2022).
 
 Resampling goes cube voxel -> grid -> (optional augmentation map) -> world mm ->
 image voxel and reads the image there with :func:`scipy.ndimage.map_coordinates`

@@ -1,4 +1,4 @@
-"""The losses (METHOD.md section 3), one term per module; :func:`total_loss` puts them together."""
+"""The losses (Kong & Shadden 2022), one term per module; :func:`total_loss` puts them together."""
 
 from .caps import cap_coplanarity, cap_orthogonality
 from .combine import geometric_combination

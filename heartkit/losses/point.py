@@ -71,7 +71,7 @@ def point_loss(pred_centroids: torch.Tensor, gt_points: torch.Tensor, match: Mat
         gt_points: ``[m, 3]`` that structure's GT points.
         match: from :func:`match_faces`.
         wall: ``[w]`` int64 positions (within these ``f`` faces) of the wall faces next to caps.
-        wall_weight: weight of the extra wall term (2 in METHOD.md section 3).
+        wall_weight: weight of the extra wall term (2 in Kong & Shadden 2022).
     Returns:
         scalar tensor, differentiable in ``pred_centroids``.
     """

@@ -1,4 +1,4 @@
-"""`total_loss`: every term of METHOD.md section 3, each weight a `LossConfig` value.
+"""`total_loss`: every term of Kong & Shadden 2022, each weight a `LossConfig` value.
 
 Per block ``k``, per sample, per structure ``r`` (predicted faces of region ``r``
 against GT points of region ``r``)::
@@ -38,7 +38,7 @@ log = get_logger(__name__)
 
 @dataclass(frozen=True)
 class LossConfig:
-    """Weights and switches of :func:`total_loss` (defaults: METHOD.md section 3 / the original).
+    """Weights and switches of :func:`total_loss` (defaults: Kong & Shadden 2022 / the original).
 
     Attributes:
         point_exponent, normal_exponent: ``a``, ``b`` of ``(10 P)^a (10 N)^b``.

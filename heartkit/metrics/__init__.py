@@ -1,4 +1,4 @@
-"""Metrics of the paper (METHOD.md section 6): world-mm meshes in, numbers out.
+"""Metrics of the paper (Kong & Shadden 2022): world-mm meshes in, numbers out.
 
 One metric per module: :mod:`.voxelize` (meshes -> label maps), :mod:`.dice`,
 :mod:`.distance` (Hausdorff, ASSD), :mod:`.caps` (coplanarity, cap-wall

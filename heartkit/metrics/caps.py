@@ -1,9 +1,9 @@
-"""Cap quality for simulation meshes: coplanarity and cap-wall orthogonality (METHOD.md section 6).
+"""Cap quality for simulation meshes: coplanarity and cap-wall orthogonality (Kong & Shadden 2022).
 
 A cap is the set of faces with one ``(face_region, cap_id)`` pair, ``cap_id > 0``;
 its wall is the faces of the same structure with ``wall_id == cap_id``
 (``Side_ID``), or, when a mesh has no such faces, the ``rings`` rings of
-non-cap faces of the same structure around the cap (METHOD.md section 4 uses 4).
+non-cap faces of the same structure around the cap (Kong & Shadden 2022 uses 4).
 Keys are ``"<structure>-<cap id>"``, e.g. ``"LA-1"``.
 
 Normals: a face's unit normal is ``(v1 - v0) x (v2 - v0)`` normalised (outward

@@ -1,4 +1,4 @@
-"""The network (METHOD.md section 2): encoder, segmentation head, feature sampling, Chebyshev GCN blocks.
+"""The network (Kong & Shadden 2022): encoder, segmentation head, feature sampling, Chebyshev GCN blocks.
 
 ``HeartDeformNet(config, space)(image)`` -> per block ``S`` (every vertex) and
 ``V = W S[handles]``, all in the grid frame.

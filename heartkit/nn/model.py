@@ -1,6 +1,6 @@
 """`HeartDeformNet`: CNN encoder + three graph deformation blocks + optional segmentation head.
 
-Kong & Shadden (TMI 2022), METHOD.md section 2. All vertex inputs and outputs
+Kong & Shadden (TMI 2022), Kong & Shadden 2022. All vertex inputs and outputs
 are in the **grid frame** of :mod:`heartkit.frames` (``[-1, 1]^3``, axis order
 ``(i, j, k)``); the image is ``[B, 1, S, S, S]`` laid out ``[B, C, I, J, K]``.
 """

@@ -2,7 +2,7 @@
 
 heartkit trains and teaches on hearts it makes itself. A subject is drawn from
 a seed: chamber volumes, wall thickness, long-axis orientation and vessel
-paths within the physiological ranges of METHOD.md section 8
+paths within the physiological ranges of docs/population.md
 (:mod:`.params`), seven labelled structures composed from signed-distance
 primitives (:mod:`.shapes`, :mod:`.anatomy`, :mod:`.compose`), a cardiac phase
 (:mod:`.motion`), a global pose and a smooth elastic warp (:mod:`.warp`), a CT-

@@ -2,7 +2,7 @@
 
 All positions here are in the *canonical heart frame* (mm, RAS axes: +x Right,
 +y Anterior, +z Superior), before the subject's pose and warp. The layout
-follows METHOD.md section 8:
+follows docs/population.md:
 
 * **LV** (label 3): a prolate half-ellipsoid whose long axis ``u`` points from
   the base anterior, inferior and to the left (azimuth/elevation parameters).

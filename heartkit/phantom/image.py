@@ -1,6 +1,6 @@
 """Image synthesis: CT-like (HU) and MR-like (a.u.) volumes from the tissue classes.
 
-CT (contrast-enhanced, METHOD.md section 8): left-heart blood 300-450 HU, the
+CT (contrast-enhanced, docs/population.md): left-heart blood 300-450 HU, the
 right heart a little less enhanced (floored at 250 HU), myocardium 80-140,
 fat about -100, lung about -850, muscle 35-60, cortical bone 400-1000, air
 -1000. MR (bSSFP-like cine): bright blood, dark myocardium, bright fat, dark

@@ -1,4 +1,4 @@
-"""Turn an image file or array into the network's input cube (METHOD section 5)."""
+"""Turn an image file or array into the network's input cube (Kong & Shadden 2022)."""
 
 from __future__ import annotations
 

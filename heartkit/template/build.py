@@ -1,6 +1,6 @@
 """Build a whole-heart :class:`~heartkit.template.Template` from a label volume.
 
-Per structure (METHOD.md section 4):
+Per structure (Kong & Shadden 2022):
 
 1. the structure's binary mask, largest connected component, lightly smoothed
    (Gaussian, ``mask_sigma`` voxels) and padded so that a structure cut by the

@@ -17,7 +17,7 @@ data:
   cache_dir: null             # on-disk cache of read cases; null = memory only
   num_workers: 0              # DataLoader workers (0 = in the training process, deterministic)
 
-augment:                      # METHOD section 5; grid units = fractions of the cube's half-width
+augment:                      # Kong & Shadden 2022; grid units = fractions of the cube's half-width
   enabled: true
   intensity_scale: [0.9, 1.1]
   intensity_shift: [-0.1, 0.1]
@@ -53,7 +53,7 @@ model:                        # heartkit.nn.ModelConfig fields (input_size comes
   block_levels: [[3, 4], [2, 3], [0, 1, 2]]
   displacement_scale: 0.1
 
-loss:                         # heartkit.losses.LossConfig fields (METHOD section 3)
+loss:                         # heartkit.losses.LossConfig fields (Kong & Shadden 2022)
   point_exponent: 0.3         # per structure: (10 P)^0.3 (10 N)^0.46 + 20 caps
   normal_exponent: 0.46
   combine_scale: 10.0
@@ -70,7 +70,7 @@ loss:                         # heartkit.losses.LossConfig fields (METHOD sectio
   seg_level_weights: [1.0, 0.5, 0.25]  # deep supervision, full resolution first
 
 optim:
-  lr: 1.0e-3                  # Adam (METHOD: 1e-3 for the whole-heart task)
+  lr: 1.0e-3                  # Adam (the paper: 1e-3 for the whole-heart task)
   betas: [0.9, 0.999]
   weight_decay: 0.0
   grad_clip: 10.0             # max gradient norm; null = no clipping

@@ -19,7 +19,7 @@ cells = [
 
     1. **the data pipeline**: a case on disk becomes a normalised cube with its ground-truth surface points, and
        random augmentations move image, labels and surfaces *together*;
-    2. **the loss**: every term of METHOD.md §3, what it rewards and its formula;
+    2. **the loss**: every term of Kong & Shadden 2022, what it rewards and its formula;
     3. **a short training run** with a live loss plot (`heartkit.training.train`, the same function as
        `heartkit train`);
     4. **the pretrained model**: load `pretrained/model.pt` and mesh one held-out image.
@@ -38,7 +38,7 @@ cells = [
 
     $$x_{\text{world}} = c + \tfrac{e}{2}\, g, \qquad \text{spacing} = \frac{e}{S - 1},$$
 
-    ($c$ the cube's centre, $e$ its extent in mm). Intensities are normalised to $[-1, 1]$ (METHOD.md §5):
+    ($c$ the cube's centre, $e$ its extent in mm). Intensities are normalised to $[-1, 1]$ (Kong & Shadden 2022):
     CT $I' = \operatorname{clip}(I, -750, 750) / 750$ (HU), MR by its 20th-99th percentiles. The ground-truth
     points and normals are expressed in the same grid frame, so image, labels and surfaces share one
     coordinate system, and the cube is kept with every sample to map predictions back to millimetres.
@@ -75,7 +75,7 @@ cells = [
     If the surfaces did not move with the image, the loss would teach the network to put the heart where it is
     *not*: the augmentation would be label noise, not extra data. A crop shrinks the field of view but keeps the
     **uncropped** ground truth, so the network learns to complete a heart cut by the image border
-    (the loss ignores predicted faces outside the ground truth's box, METHOD.md §3).
+    (the loss ignores predicted faces outside the ground truth's box, Kong & Shadden 2022).
 
     Below: the same case, un-augmented and at three epochs (each `(seed, epoch, index)` draws its own
     reproducible augmentation). The ranges are a little stronger than the training defaults, so the motion is
@@ -176,7 +176,7 @@ cells = [
 
     ## 3 · The loss
 
-    `heartkit.losses.total_loss` (METHOD.md §3) compares each deformation block's two meshes, $S$ (every vertex
+    `heartkit.losses.total_loss` (Kong & Shadden 2022) compares each deformation block's two meshes, $S$ (every vertex
     predicted) and $V = W P$ (the handles' mesh), with the ground truth **per structure** $r$, in the grid frame.
     Predicted faces $f$ have centroids $c_f$ and unit normals $n_f$; ground-truth points $g$ have normals $n_g$;
     $\hat g(f)$ is the ground-truth point nearest to $c_f$ and $\hat f(g)$ the face nearest to $g$.

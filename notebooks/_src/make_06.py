@@ -15,7 +15,7 @@ cells = [
 
     A whole-heart mesh for simulation has to be *right* (close to the anatomy) and *usable* (flat inlet and
     outlet caps, walls at right angles to them, no faces crossing each other). This notebook measures both on
-    the committed synthetic cohort `data_synthetic/`, with the numbers the paper reports (METHOD.md §6),
+    the committed synthetic cohort `data_synthetic/`, with the numbers the paper reports (Kong & Shadden 2022),
     all computed by `heartkit.metrics` on meshes in world millimetres:
 
     1. predict every case of `data_synthetic/` with the pretrained model;
@@ -284,7 +284,7 @@ cells = [
     ## 6 · A 4D sequence and its volume curves
 
     `data_synthetic/ct4d/case_000` is one heartbeat in 10 CT phases. Each phase is predicted independently with
-    the same template, so vertex $i$ is the same anatomical point at every phase (METHOD.md §7): the meshes are
+    the same template, so vertex $i$ is the same anatomical point at every phase (Kong & Shadden 2022): the meshes are
     in *temporal correspondence* for free, ready for a moving-wall simulation. Each structure's volume comes
     from its closed surface by the divergence theorem,
 
@@ -333,7 +333,7 @@ cells = [
     md(r"""
     Because the vertices correspond, the wall motion between end-diastole and end-systole is just the
     per-vertex difference $\lVert x_i(t_{ES}) - x_i(t_{ED})\rVert$, here coloured on the end-diastolic mesh
-    (a simulation interpolates these trajectories in time, METHOD.md §7).
+    (a simulation interpolates these trajectories in time, Kong & Shadden 2022).
     """),
     code(r"""
     ed, es = int(lv.argmax()), int(lv.argmin())
