@@ -177,11 +177,10 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
         "distributions": P.distributions(),
         "subjects": [],
     }
-    jobs = [(None, seed + i, f"case_{i:03d}") for i in range(n)]
     with atomic_dir(out, overwrite=out.exists()) as tmp:
         bar = {} if show_progress else {"disable": True}
-        args = [(tmp / name, s_seed, name, phases, phase, size, modality, variant, crop, options)
-                for _, s_seed, name in jobs]
+        args = [(tmp / f"case_{i:03d}", seed + i, f"case_{i:03d}", phases, phase, size, modality, variant, crop, options)
+                for i in range(n)]
         workers = _check_int(workers, "workers", 1, 64)
         if workers == 1 or n == 1:
             entries = [_write_one(a) for a in progress(args, desc=f"phantom {modality}", unit="subject", **bar)]
