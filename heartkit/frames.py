@@ -20,6 +20,17 @@ heartkit names three frames and never mixes them silently:
     this frame. It does not depend on the cube's resolution, only on its
     centre and extent.
 
+``original01``
+    The original HeartDeformNets' normalised frame (its templates and its
+    ``vessel_centers.yaml``): the continuous voxel index of a ``128^3``
+    resampling of the source image, divided by 128. That resampling is an
+    isotropic cube of side ``L`` (the *mean* of the image's three extents,
+    each rounded up to 0.5 mm) centred where ITK puts the image's centre
+    (continuous index ``shape / 2``), with its axes along ITK's LPS axes; so
+    ``u = F (x - c) / L + 1/2`` with ``F = diag(-1, -1, 1)`` (RAS to LPS).
+    It depends on the image the segmentation came from, so converting needs
+    that image's shape and affine (:func:`original01_to_world`).
+
 ``torch.nn.functional.grid_sample`` wants the last axis of its sampling grid
 ordered ``(x, y, z) = (k, j, i)`` (width, height, depth) for an input laid out
 ``[N, C, D, H, W] = [N, C, I, J, K]``; :func:`grid_to_sample` does that flip.
@@ -44,6 +55,9 @@ __all__ = [
     "grid_to_world",
     "world_to_grid",
     "grid_to_sample",
+    "original01_cube",
+    "original01_to_world",
+    "world_to_original01",
 ]
 
 
@@ -196,6 +210,67 @@ def world_to_grid(xyz, cube: Cube) -> np.ndarray:
     """
     p = _points(xyz, "xyz")
     return (p - np.asarray(cube.center)) / (cube.extent / 2.0)
+
+
+#: RAS <-> LPS (ITK's physical frame): flip x and y
+_LPS = np.array([-1.0, -1.0, 1.0])
+
+
+def original01_cube(shape, affine) -> tuple[np.ndarray, float]:
+    """Centre and side of the original's ``[0, 1]^3`` frame for one image.
+
+    Follows the original's ``pre_process.resample_spacing(image, template_size=(128,) * 3)``
+    (resolution 0.5 mm) and ``create_template.create_tmplt_mesh``: per axis the
+    extent ``n_i * s_i`` is rounded up to whole 0.5 mm steps, the steps are
+    permuted by the direction matrix, and the cube's side is their mean times
+    0.5 mm; the centre is the world position of continuous index ``shape / 2``
+    (ITK's ``TransformContinuousIndexToPhysicalPoint(size / 2)``).
+
+    Args:
+        shape: the image's 3D shape ``(I, J, K)``.
+        affine: ``(4, 4)`` its voxel -> world mm (RAS) affine.
+    Returns:
+        ``(center, side)``: ``(3,)`` world mm (RAS), and the side ``L`` in mm.
+    """
+    A = _affine(affine)
+    n = np.asarray(tuple(int(v) for v in shape), np.float64)
+    if n.shape != (3,) or n.min() < 1:
+        raise InputError(f"shape: expected a 3D image shape, got {tuple(shape)}")
+    spacing = np.linalg.norm(A[:3, :3], axis=0)
+    direction = A[:3, :3] / spacing
+    steps = np.ceil(n * spacing / 0.5)
+    steps = np.abs(direction @ steps)
+    side = float(steps.mean() * 0.5)
+    center = A[:3, :3] @ (n / 2.0) + A[:3, 3]
+    return center, side
+
+
+def original01_to_world(u, shape, affine) -> np.ndarray:
+    """The original's ``[0, 1]`` frame -> world mm, for the image of ``shape`` and ``affine``.
+
+    Args:
+        u: ``(n, 3)`` float, original01 frame (axes along LPS, see the module docstring).
+        shape, affine: the image the original's frame was computed for (see :func:`original01_cube`).
+    Returns:
+        ``(n, 3)`` float64 world mm (RAS).
+    """
+    p = _points(u, "u")
+    c, side = original01_cube(shape, affine)
+    return c + _LPS * (p - 0.5) * side
+
+
+def world_to_original01(xyz, shape, affine) -> np.ndarray:
+    """World mm -> the original's ``[0, 1]`` frame. Inverse of :func:`original01_to_world`.
+
+    Args:
+        xyz: ``(n, 3)`` float world mm (RAS).
+        shape, affine: the image (see :func:`original01_cube`).
+    Returns:
+        ``(n, 3)`` float64, original01 frame.
+    """
+    p = _points(xyz, "xyz")
+    c, side = original01_cube(shape, affine)
+    return _LPS * (p - c) / side + 0.5
 
 
 def grid_to_sample(g):

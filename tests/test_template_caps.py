@@ -90,33 +90,120 @@ def test_far_cap_centre_is_named(tube):
         apply_caps(t, [caps[0], dict(caps[0], name="again")])
 
 
-def test_yaml_centres(tmp_path, tube):
-    lab, A, caps, t = tube
-    from heartkit.frames import world_to_grid
+def _caps_file(path, frame, entries):
+    lines = [] if frame is None else [f"frame: {frame}"]
+    lines.append("caps:")
+    for e in entries:
+        lines.append(f"  - {{region: {e['region']}, name: {e['name']}, center: {list(map(float, e['center']))}}}")
+    path.write_text("\n".join(lines) + "\n")
+    return path
 
-    g = world_to_grid(caps[1]["center"], t.cube)[0]
-    p = tmp_path / "centers.yaml"
-    p.write_text(f"1: null\n6:\n  - [{(g[0] + 1) / 2}, {(g[1] + 1) / 2}, {(g[2] + 1) / 2}]\n")
-    specs = read_cap_centers(p)
-    assert len(specs) == 1 and specs[0]["name"] == "Ao_1" and specs[0]["frame"] == "grid"
-    np.testing.assert_allclose(specs[0]["center"], g, atol=1e-12)
-    t2, rep = apply_caps(t, p)
-    plain = {k: v for k, v in caps[1].items() if k != "normal"}  # YAML centres carry no normal
-    t3, _ = apply_caps(t, [plain])
-    np.testing.assert_array_equal(t2.cap_id, t3.cap_id)
-    np.testing.assert_array_equal(t2.wall_id, t3.wall_id)
-    assert (t2.cap_id == 1).sum() > 40
-    p.write_text("6: [[0.1, 0.2]]\n")
-    with pytest.raises(FileFormatError, match="region 6 centre 1"):
-        read_cap_centers(p)
-    p.write_text("9: null\n")
-    with pytest.raises(FileFormatError, match="region 9"):
-        read_cap_centers(p)
-    p.write_text("a: [\n")
-    with pytest.raises(FileFormatError, match="YAML"):
-        read_cap_centers(p)
+
+def test_caps_file_in_each_frame_gives_the_same_caps(tmp_path, tube):
+    """world mm, grid and original01 centres of one point grow the same cap; names and region names are kept."""
+    from heartkit.frames import world_to_grid, world_to_original01
+
+    lab, A, caps, t = tube
+    plain = [{k: v for k, v in c.items() if k != "normal"} for c in caps]  # files here carry no normal
+    ref, _ = apply_caps(t, plain)
+    world = [dict(c, region="Ao") for c in plain]
+    grid = [dict(c, center=world_to_grid(c["center"], t.cube)[0]) for c in plain]
+    orig = [dict(c, center=world_to_original01(c["center"], lab.shape, A)[0]) for c in plain]
+    for frame, entries in (("world", world), (None, world), ("grid", grid), ("original01", orig)):
+        p = _caps_file(tmp_path / f"{frame}.yaml", frame, entries)
+        specs = read_cap_centers(p)
+        assert [s["name"] for s in specs] == ["root", "outlet"] and {s["region"] for s in specs} == {6}
+        assert {s["frame"] for s in specs} == {frame or "world"}  # a heartkit caps file defaults to world mm
+        t2, rep = apply_caps(t, p, image=(lab.shape, A))
+        np.testing.assert_array_equal(t2.cap_id, ref.cap_id)
+        np.testing.assert_array_equal(t2.wall_id, ref.wall_id)
+        assert [c["name"] for c in t2.caps] == ["root", "outlet"]
+    # original01 needs the image the labels came from: without it, a clear error, not a wrong cap
+    with pytest.raises(InputError, match="original01.*image"):
+        apply_caps(t, _caps_file(tmp_path / "o.yaml", "original01", orig))
+
+
+def test_original_layout_without_frame_is_read_as_original01(tmp_path, caplog):
+    p = tmp_path / "vessel_centers.yaml"
+    p.write_text("1: null\n6:\n  - [0.25, 0.5, 0.75]\n2:\n  - [0.1, 0.2, 0.3]\n  - [0.4, 0.5, 0.6]\n")
+    with caplog.at_level("INFO", logger="heartkit"):
+        specs = read_cap_centers(p)
+    assert "original01" in caplog.text and str(p) in caplog.text
+    assert [(s["name"], s["region"], s["frame"]) for s in specs] == [
+        ("Ao_1", 6, "original01"), ("LA_1", 2, "original01"), ("LA_2", 2, "original01")]
+    np.testing.assert_allclose(specs[0]["center"], [0.25, 0.5, 0.75])  # as written; apply_caps converts
+    p.write_text("frame: grid\n6:\n  - [0.1, 0.2, 0.3]\n")
+    assert read_cap_centers(p)[0]["frame"] == "grid"
+
+
+def test_caps_file_errors_name_the_file_and_entry(tmp_path):
+    p = tmp_path / "caps.yaml"
+    for text, match in [
+        ("frame: voxel\ncaps:\n  - {region: 6, center: [0, 0, 0]}\n", r"frame 'voxel' is not one of world, original01, grid"),
+        ("caps:\n  - {region: 6, name: a, center: [0, 0, 0]}\n  - {region: 7, name: a, center: [1, 1, 1]}\n", r"names used more than once: \['a'\]"),
+        ("caps:\n  - {region: Aorta, center: [0, 0, 0]}\n", r"caps\[0\]: region 'Aorta' is not a structure name"),
+        ("caps:\n  - {region: 6, center: [0, 0]}\n", r"caps\[0\] center: expected 3 finite numbers"),
+        ("caps:\n  - {region: 6, centre: [0, 0, 0]}\n", r"caps\[0\]: expected a mapping with 'region' and 'center'"),
+        ("caps: {region: 6}\n", "'caps' should be a list"),
+        ("6: [[0.1, 0.2]]\n", "region 6 centre 1"),
+        ("9: null\n", "region 9"),
+        ("a: [\n", "YAML"),
+    ]:
+        p.write_text(text)
+        with pytest.raises(FileFormatError, match=match) as e:
+            read_cap_centers(p)
+        assert str(p) in str(e.value)
     with pytest.raises(MissingFileError):
         read_cap_centers(tmp_path / "none.yaml")
+
+
+def test_original_release_centres_convert_for_their_image(shared_templates):
+    """The original's vessel_centers.yaml on labels in the original's image geometry (250 x 250 x 155 mm, LAS).
+
+    The original's frame is its 128^3 resampling of the segmentation's image: an isotropic cube of the
+    *mean* extent, centred on the image, LPS axes. Labels are voxelised from the original's own
+    wh_template.vtp placed in such an image (1.25 mm voxels here; the release's segmentation has 512 x 512 x
+    248 voxels of 0.49 x 0.49 x 0.625 mm: the same frame), heartkit builds its template from them, and the
+    centres must land on their regions in both.
+    """
+    import pyvista as pv
+    from scipy.spatial import cKDTree
+
+    from heartkit.frames import original01_cube, original01_to_world
+    from heartkit.metrics.voxelize import mesh_to_labels
+
+    shape, sp = (200, 200, 124), 1.25
+    A = np.diag([-sp, sp, sp, 1.0])  # LAS, as the release's segmentation
+    A[:3, 3] = [120.0, -130.0, -80.0]
+    fine = np.diag([-250 / 512, 250 / 512, 0.625, 1.0])
+    fine[:3, 3] = A[:3, 3]  # 512 x 512 x 248 voxels from the same origin: ITK's centre (index n / 2) is the same
+    c1, L1 = original01_cube(shape, A)
+    c2, L2 = original01_cube((512, 512, 248), fine)
+    assert L1 == pytest.approx(218.333, abs=1e-3) and L1 == pytest.approx(L2) and np.allclose(c1, c2, atol=1e-9)
+
+    m = pv.read(shared_templates / "wh_template.vtp")
+    U = np.asarray(m.points, np.float64)
+    R = np.asarray(m.point_data["RegionId"]).astype(int)
+    F = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
+    Vw = original01_to_world(U, shape, A)
+    specs = read_cap_centers(shared_templates / "vessel_centers.yaml")
+    assert len(specs) == 7 and {s["frame"] for s in specs} == {"original01"}
+    for s in specs:  # on the original's template, in world mm: within 0.01 of the frame's side
+        d = cKDTree(Vw[R == s["region"]]).query(original01_to_world(s["center"], shape, A)[0])[0]
+        assert d / L1 < 0.01, (s["name"], d / L1)
+    lab = mesh_to_labels(Vw, F, R, shape, A)
+    t = build_template(lab, A, target_vertices=600, caps=str(shared_templates / "vessel_centers.yaml"))
+    rep = {c["name"]: c for c in cap_report(t)}
+    assert sorted(rep) == ["Ao_1", "LA_1", "LA_2", "LA_3", "LA_4", "RA_1", "RA_2"]
+    W = t.world_vertices()
+    for s in specs:
+        assert rep[s["name"]]["region"] == s["region"] and rep[s["name"]]["faces"] >= 10
+        # heartkit's re-mesh (600 vertices a structure, smoothed) lies a little inside the original's surface
+        d = cKDTree(W[t.region == s["region"]]).query(original01_to_world(s["center"], shape, A)[0])[0]
+        assert d / L1 < 0.02, (s["name"], d / L1)
+    # what heartkit did before: g = 2 u - 1 on its own cube is far off (the error the issue reported)
+    with pytest.raises(InputError, match="from the nearest vertex of its region"):
+        apply_caps(t, [dict(specs[0], frame="grid", center=(2 * np.asarray(specs[0]["center"]) - 1).tolist())])
 
 
 def test_original_wh_template_reads_and_its_caps_regrow(shared_templates):

@@ -229,10 +229,13 @@ def build_template(
             Default 800 (about 5,600 in all, CPU-sized; the original used 3,260).
         smooth_iterations: windowed-sinc iterations (per structure, and again on
             the assembled mesh).
-        caps: vessel caps: a list of ``{"region", "name", "center"}`` dicts with
-            ``center`` in world mm (a phantom's ``Subject.caps``), or the path of a
-            YAML file of centres in the original's ``[0, 1]`` frame (see
-            :func:`heartkit.template.caps.read_cap_centers`), or ``None``.
+        caps: vessel caps: a list of ``{"region", "name", "center"[, "frame"]}``
+            dicts (``center`` in world mm unless ``frame`` says otherwise; a
+            phantom's ``Subject.caps``), the path of a caps file
+            (:func:`heartkit.template.caps.read_cap_centers`: world mm,
+            ``original01`` converted for this label volume's geometry, or grid),
+            ``"auto"`` (found where the vessel labels end in a flat cut:
+            :func:`heartkit.template.autocaps.find_caps`), or ``None``.
         variant: ``"wh"`` (whole heart with vein inlets) or ``"mmwhs"``; only
             names the template and is recorded in it.
         name: template name (default ``f"{variant}_template"``).
@@ -305,8 +308,14 @@ def build_template(
         cube, [], name or f"{variant}_template",
     )
     log.info("template %s: %d vertices, %d faces in %.2f s", t.name, t.n_vertices, nf, time.perf_counter() - t0)
+    if isinstance(caps, str) and caps == "auto":
+        from .autocaps import VESSEL_STRUCTURES, find_caps
+
+        caps = find_caps(lab, A, structures=[s for s in VESSEL_STRUCTURES if s in structures])
+        log.info("caps auto: %d caps found (%s)", len(caps), ", ".join(c["name"] for c in caps) or "none")
     if caps is not None:
-        t, _ = apply_caps(t, caps, max_angle=cap_angle, wall_rings=wall_rings, max_distance=cap_max_distance)
+        t, _ = apply_caps(t, caps, max_angle=cap_angle, wall_rings=wall_rings, max_distance=cap_max_distance,
+                          image=(lab.shape, A))
     return t
 
 

@@ -1,15 +1,25 @@
 """Vessel caps: the flat ends of vessel stubs, grown from a centre point per cap.
 
-A cap centre (world mm from the phantom, or a YAML file of centres in the
-original HeartDeformNets' ``[0, 1]`` frame) picks the face of its region
-nearest to it; the cap is the connected set of faces of that region, grown
-from that seed face, whose normals stay within ``max_angle`` (60 degrees) of
-the cap normal and whose centroids stay within a mean edge length of the cap
-plane (normal and plane start at the seed, or at the given vessel direction,
-and are refined once to the grown cap's). Cap faces get the cap's id ``k``
-(1-based, the ``Face_ID`` cell array; 0 = not a cap); the next ``wall_rings``
-(4) rings of faces around it get the wall id ``k`` (``Side_ID``): the wall
-faces the cap losses weight.
+A cap centre picks the face of its region nearest to it; the cap is the
+connected set of faces of that region, grown from that seed face, whose
+normals stay within ``max_angle`` (60 degrees) of the cap normal and whose
+centroids stay within a mean edge length of the cap plane (normal and plane
+start at the seed, or at the given vessel direction, and are refined once to
+the grown cap's). Cap faces get the cap's id ``k`` (1-based, the ``Face_ID``
+cell array; 0 = not a cap); the next ``wall_rings`` (4) rings of faces around
+it get the wall id ``k`` (``Side_ID``): the wall faces the cap losses weight.
+
+Centres come three ways:
+
+* a list of dicts (a phantom's ``Subject.caps``, world mm);
+* a caps file (:func:`read_cap_centers`) that names its frame: ``world``
+  (mm, RAS, as picked in 3D Slicer or ParaView; the default), ``original01``
+  (the original HeartDeformNets' ``[0, 1]`` frame of the image the labels
+  came from, see :func:`heartkit.frames.original01_to_world`) or ``grid``;
+  the original's own ``vessel_centers.yaml`` (no ``frame`` key) is read as
+  ``original01``;
+* ``"auto"``: found on the label volume where a vessel ends in a flat cut
+  (:mod:`heartkit.template.autocaps`; :func:`heartkit.template.build_template`).
 
 Planarity of a cap: mean distance of its vertices to their least-squares
 plane (mm when the template's cube is known, else grid units).
@@ -23,27 +33,67 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MissingFileError
-from ..frames import world_to_grid
-from ..labels import STRUCTURES
+from ..frames import original01_to_world, world_to_grid
+from ..labels import LABELS, STRUCTURES
 from .core import Template
 
 log = get_logger(__name__)
 
-__all__ = ["read_cap_centers", "grow_caps", "apply_caps", "cap_report", "planarity"]
+__all__ = ["CAP_FRAMES", "read_cap_centers", "grow_caps", "apply_caps", "cap_report", "planarity"]
+
+#: frames a caps file may name (``frame:``); ``world`` is the default of a file in heartkit's layout
+CAP_FRAMES = ("world", "original01", "grid")
+
+
+def _region(value, where: str) -> int:
+    """A region given as a label (``6``) or a structure name (``"Ao"``, any case)."""
+    if isinstance(value, str) and not value.strip().lstrip("-").isdigit():
+        by_name = {k.lower(): v for k, v in LABELS.items()}
+        if value.strip().lower() not in by_name:
+            raise FileFormatError(f"{where}: region {value!r} is not a structure name ({', '.join(LABELS)}) or label 1..7")
+        return by_name[value.strip().lower()]
+    try:
+        r = int(value)
+    except (TypeError, ValueError):
+        raise FileFormatError(f"{where}: region {value!r} is not an integer label") from None
+    if r not in STRUCTURES:
+        raise FileFormatError(f"{where}: region {r} is not a structure label (1..7)")
+    return r
+
+
+def _vector(value, where: str) -> list:
+    try:
+        x = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        x = np.zeros(0)
+    if x.shape != (3,) or not np.all(np.isfinite(x)):
+        raise FileFormatError(f"{where}: expected 3 finite numbers, got {value!r}")
+    return x.tolist()
 
 
 def read_cap_centers(path) -> list[dict]:
-    """Read a YAML file of cap centres (the format of the original's ``vessel_centers.yaml``).
+    """Read a caps file: cap centres (and optional names and vessel directions) in a named frame.
 
-    The file maps a region label to a list of ``[x, y, z]`` centres or ``null``;
-    coordinates are in the original's ``[0, 1]`` frame, mapped to the grid
-    frame by ``g = 2 x - 1``.
+    Two layouts, both YAML::
+
+        frame: world                # world (mm, RAS; the default) | original01 | grid
+        caps:
+          - {region: Ao, name: aorta, center: [7.4, -27.6, 51.9]}
+          - {region: 4, name: svc, center: [45.4, -16.6, 39.3], normal: [0.1, 0.2, 0.97]}
+
+    and the original HeartDeformNets' ``vessel_centers.yaml``: region label ->
+    list of ``[x, y, z]`` or ``null``. That layout may carry a ``frame:`` key
+    too; without one it is read as ``original01`` (with a log line saying so),
+    and its caps are named ``<structure>_<i>`` (``LA_1``). ``region`` is a label
+    (1..7) or a structure name (``Myo LA LV RA RV Ao PA``); ``normal`` points out
+    of the vessel.
 
     Returns:
-        list of ``{"region": int, "name": str, "center": [3] grid frame, "frame": "grid"}``,
-        names ``"<structure>_<i>"`` (e.g. ``"LA_1"``), in file order.
+        list of ``{"region": int, "name": str, "center": [3], "frame": str[, "normal": [3]]}``
+        in file order, centres as written (converted by :func:`apply_caps`).
     Raises:
-        MissingFileError, FileFormatError (not YAML, wrong layout, non-finite numbers).
+        MissingFileError, FileFormatError naming the file and the entry (not YAML, wrong layout,
+        unknown frame or region, non-finite numbers, a name used twice).
     """
     import yaml
 
@@ -55,27 +105,52 @@ def read_cap_centers(path) -> list[dict]:
     except Exception as e:
         raise FileFormatError(f"{path}: not readable YAML ({type(e).__name__}: {e})") from None
     if not isinstance(data, dict):
-        raise FileFormatError(f"{path}: expected a mapping region -> list of [x, y, z] centres")
+        raise FileFormatError(f"{path}: expected a mapping ('frame' and 'caps', or region -> list of [x, y, z] centres)")
+    data = dict(data)
+    frame = data.pop("frame", None)
     out = []
-    for key, val in data.items():
-        try:
-            r = int(key)
-        except (TypeError, ValueError):
-            raise FileFormatError(f"{path}: region key {key!r} is not an integer label") from None
-        if r not in STRUCTURES:
-            raise FileFormatError(f"{path}: region {r} is not a structure label (1..7)")
-        if val is None:
-            continue
-        if not isinstance(val, list):
-            raise FileFormatError(f"{path}: region {r}: expected a list of [x, y, z] centres or null")
-        for i, c in enumerate(val):
-            try:
-                x = np.asarray(c, dtype=np.float64)
-            except (TypeError, ValueError):
-                x = np.zeros(0)
-            if x.shape != (3,) or not np.all(np.isfinite(x)):
-                raise FileFormatError(f"{path}: region {r} centre {i + 1}: expected 3 finite numbers, got {c!r}")
-            out.append({"region": r, "name": f"{STRUCTURES[r]}_{i + 1}", "center": (2.0 * x - 1.0).tolist(), "frame": "grid"})
+    if "caps" in data:
+        frame = "world" if frame is None else frame
+        extra = sorted(str(k) for k in data if k != "caps")
+        if extra:
+            raise FileFormatError(f"{path}: unknown keys {extra} (expected 'frame' and 'caps')")
+        caps = data["caps"]
+        if not isinstance(caps, list):
+            raise FileFormatError(f"{path}: 'caps' should be a list of {{region, center[, name][, normal]}}")
+        for i, c in enumerate(caps):
+            where = f"{path}: caps[{i}]"
+            if not isinstance(c, dict) or "region" not in c or "center" not in c:
+                raise FileFormatError(f"{where}: expected a mapping with 'region' and 'center', got {c!r}")
+            unknown = sorted(set(c) - {"region", "center", "name", "normal"})
+            if unknown:
+                raise FileFormatError(f"{where}: unknown keys {unknown}")
+            r = _region(c["region"], where)
+            spec = {"region": r, "name": str(c.get("name") or f"{STRUCTURES[r]}_{i + 1}"),
+                    "center": _vector(c["center"], f"{where} center")}
+            if c.get("normal") is not None:
+                spec["normal"] = _vector(c["normal"], f"{where} normal")
+            out.append(spec)
+    else:
+        if frame is None:
+            frame = "original01"
+            log.info("%s: no 'frame' key: read as the original HeartDeformNets' [0, 1] frame (original01)", path)
+        for key, val in data.items():
+            r = _region(key, str(path))
+            if val is None:
+                continue
+            if not isinstance(val, list):
+                raise FileFormatError(f"{path}: region {r}: expected a list of [x, y, z] centres or null")
+            for i, c in enumerate(val):
+                out.append({"region": r, "name": f"{STRUCTURES[r]}_{i + 1}",
+                            "center": _vector(c, f"{path}: region {r} centre {i + 1}")})
+    if frame not in CAP_FRAMES:
+        raise FileFormatError(f"{path}: frame {frame!r} is not one of {', '.join(CAP_FRAMES)}")
+    names = [c["name"] for c in out]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise FileFormatError(f"{path}: cap names used more than once: {dup}")
+    for c in out:
+        c["frame"] = frame
     return out
 
 
@@ -265,43 +340,68 @@ def grow_caps(vertices, faces, face_region, caps, max_angle: float = 60.0, wall_
         }
         if len(capf) < 4:
             log.warning("%s: only %d cap faces; is the vessel end flat and the centre on it?", label, len(capf))
+        if nwall == 0 and wall_rings > 0:
+            log.warning("%s: no wall faces of its own (its neighbours are already another cap's wall): the caps are "
+                        "too close for this mesh; use more vertices per structure", label)
         records.append(rec)
     return cap_id, wall_id, records
 
 
-def _spec_to_grid(spec, cube, i):
+def _spec_to_grid(spec, template: Template, image, i):
+    """One cap spec with its centre (and normal) moved into the template's grid frame."""
     if not isinstance(spec, dict) or "region" not in spec or "center" not in spec:
         raise InputError(f"caps[{i}]: expected a dict with 'region' and 'center', got {spec!r}")
     frame = spec.get("frame", "world")
+    name = spec.get("name", f"caps[{i}]")
+    label = f"caps: cap {name!r}"
     try:
         c = np.asarray(spec["center"], np.float64).reshape(3)
     except (TypeError, ValueError):
         raise InputError(f"caps[{i}]: 'center' must be 3 numbers, got {spec['center']!r}") from None
+    cube = template.cube
     out = dict(spec)
     if frame == "world":
         if cube is None:
-            raise InputError(f"caps[{i}]: centre given in world mm but the template has no cube; give grid-frame centres")
+            raise InputError(f"{label}: centre given in world mm but the template has no cube (it is in the original's "
+                             "[0, 1] frame); give original01 or grid centres")
         out["center"] = world_to_grid(c, cube)[0]
     elif frame == "grid":
         out["center"] = c
+    elif frame == "original01":
+        if image is not None:
+            if cube is None:
+                raise InputError(f"{label}: the template has no cube to map the image's world mm into")
+            shape, affine = image
+            out["center"] = world_to_grid(original01_to_world(c, shape, affine), cube)[0]
+            if spec.get("normal") is not None:  # LPS direction -> RAS
+                out["normal"] = np.asarray(spec["normal"], np.float64) * [-1.0, -1.0, 1.0]
+        elif cube is None:
+            out["center"] = 2.0 * c - 1.0  # the template itself is in the original's frame (read by g = 2 x - 1)
+        else:
+            raise InputError(
+                f"{label}: frame 'original01' depends on the image the segmentation came from, and this template "
+                "was built from labels heartkit was not given here; build it with --labels (or pass image=(shape, affine))"
+            )
     else:
-        raise InputError(f"caps[{i}]: unknown frame {frame!r} (expected 'world' or 'grid')")
+        raise InputError(f"{label}: unknown frame {frame!r} (expected one of {', '.join(CAP_FRAMES)})")
     return out
 
 
 def apply_caps(template: Template, caps, max_angle: float = 60.0, wall_rings: int = 4,
-               max_distance: float | None = None):
+               max_distance: float | None = None, image=None):
     """A copy of ``template`` with caps grown from ``caps``.
 
     Args:
         template: the :class:`Template` (grid frame).
         caps: a list of ``{"region", "name", "center"[, "normal"][, "frame"]}``
-            (``frame`` ``"world"``, the default, for mm centres such as a
-            phantom's ``Subject.caps``; ``"grid"`` for grid-frame centres), or the
-            path of a YAML file for :func:`read_cap_centers`.
+            (``frame`` one of :data:`CAP_FRAMES`; ``"world"``, the default, for mm
+            centres such as a phantom's ``Subject.caps``), or the path of a caps
+            file for :func:`read_cap_centers`.
         max_angle, wall_rings: see :func:`grow_caps`.
         max_distance: mm when the template has a cube, else grid units (default:
             3 mean edge lengths of the cap's region).
+        image: ``(shape, affine)`` of the label volume the template was built
+            from: needed for ``original01`` centres on a template with a cube.
     Returns:
         ``(template, report)``: the new template (``cap_id``, ``wall_id`` and
         ``caps`` set, grid frame) and per cap the :func:`grow_caps` record with
@@ -313,7 +413,7 @@ def apply_caps(template: Template, caps, max_angle: float = 60.0, wall_rings: in
         raise InputError(f"caps: expected a list of cap dicts or a YAML path, got {type(caps).__name__}")
     cube = template.cube
     scale = cube.extent / 2.0 if cube is not None else 1.0
-    specs = [_spec_to_grid(s, cube, i) for i, s in enumerate(caps)]
+    specs = [_spec_to_grid(s, template, image, i) for i, s in enumerate(caps)]
     md = None if max_distance is None else max_distance / scale
     cap_id, wall_id, recs = grow_caps(template.vertices, template.faces, template.face_region, specs,
                                       max_angle, wall_rings, md)

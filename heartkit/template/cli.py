@@ -5,9 +5,15 @@ Examples::
     heartkit template --labels runs/ref/label.nii.gz --out my_template.vtp --variant wh
     heartkit template --reference wh --out templates/wh_template.vtp
 
-Without ``--caps``, cap centres are read from a ``subject.json`` next to the
-label file (a phantom subject folder) when there is one. ``--reference``
-builds from the phantom's reference subject (its labels and caps) directly.
+    heartkit template --labels seg.nii.gz --caps caps.yaml --out my_template.vtp
+    heartkit template --labels seg.nii.gz --caps auto --out my_template.vtp
+
+``--caps`` takes a caps file (centres in world mm, RAS, as picked in 3D
+Slicer or ParaView; or ``frame: original01`` / ``frame: grid``; see
+:func:`heartkit.template.caps.read_cap_centers`) or ``auto``. Without
+``--caps``, cap centres are read from a ``subject.json`` next to the label
+file (a phantom subject folder) when there is one. ``--reference`` builds from
+the phantom's reference subject (its labels and caps) directly.
 """
 
 from __future__ import annotations
@@ -35,9 +41,10 @@ def configure(p) -> None:
     p.add_argument("--smooth-iterations", type=int, default=DEFAULT_SMOOTH_ITERATIONS, metavar="N",
                    help=f"windowed-sinc smoothing iterations (default {DEFAULT_SMOOTH_ITERATIONS})")
     p.add_argument("--variant", choices=["wh", "mmwhs"], default="wh", help="template variant (default wh)")
-    p.add_argument("--caps", metavar="CENTERS.yaml",
-                   help="cap centres (region -> list of [x, y, z] in the original [0, 1] frame); "
-                        "default: the caps of a subject.json next to the labels, if any")
+    p.add_argument("--caps", metavar="CAPS.yaml|auto",
+                   help="cap centres: a caps file naming its frame (world mm, the default; original01; grid; the "
+                        "original's vessel_centers.yaml is read as original01), or 'auto' (found where a vessel label "
+                        "ends in a flat cut); default: the caps of a subject.json next to the labels, if any")
     p.add_argument("--no-caps", action="store_true", help="build without caps even if subject.json has them")
     p.add_argument("--structures", type=int, nargs="+", metavar="L",
                    help="structure labels to build (default all of 1..7)")
@@ -82,8 +89,13 @@ def run(args) -> int:
         if not args.caps and not args.no_caps:
             caps, source = _subject_caps(labels_path)
         labels, affine = read_nifti(labels_path)
-    if args.caps:
-        caps, source = args.caps, args.caps
+    if args.caps == "auto":
+        caps, source = "auto", "auto: flat vessel ends of the labels"
+    elif args.caps:
+        from .caps import read_cap_centers
+
+        caps = read_cap_centers(args.caps)  # read first: a bad file fails before the surfaces are built
+        source = f"{args.caps}, frame {caps[0]['frame'] if caps else 'none'}"
     t0 = time.perf_counter()
     t = build_template(labels, affine, target_vertices=args.target_vertices,
                        smooth_iterations=args.smooth_iterations, caps=caps or None,
