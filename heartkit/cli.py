@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "template": ("heartkit.template.cli", "build a whole-heart template mesh from a label volume"),
     "space": ("heartkit.space.cli", "compute handles and biharmonic coordinates (the deformation space)"),
     "train": ("heartkit.training.cli", "train the mesh-deformation network"),
+    "localiser": ("heartkit.roi.cli", "train the heart localiser (the coarse pass of predict --roi auto)"),
     "predict": ("heartkit.prediction.cli", "predict whole-heart meshes for an image"),
     "evaluate": ("heartkit.metrics.cli", "compare predicted meshes with the ground truth"),
     "demo": ("heartkit.demo", "the whole job: data, template, space, training, prediction, report"),

@@ -52,6 +52,8 @@ class DemoPlan:
     test_mr: int = 8
     test_4d: int = 3
     test_4d_phases: int = 10
+    test_roi: int = 4
+    roi_fov_mm: float = 350.0
     train_minutes: float = 15.0
     lr: float = 3e-3
     batch_size: int = 2
@@ -69,7 +71,7 @@ class DemoPlan:
     @classmethod
     def fast(cls) -> "DemoPlan":
         return cls(size=32, train_ct=3, train_mr=2, train_crop=1, val_ct=1, val_mr=1, val_4d=1, val_4d_phases=2,
-                   test_ct=2, test_mr=1, test_4d=1, test_4d_phases=3, train_minutes=0.3, max_epochs=2)
+                   test_ct=2, test_mr=1, test_4d=1, test_4d_phases=3, test_roi=1, train_minutes=0.3, max_epochs=2)
 
 
 #: the demo's splits: name -> (modality, seed offset from ``DemoPlan.seed``, crop, 4D); seeds never overlap
@@ -177,6 +179,84 @@ def _predict(plan: DemoPlan, cohorts: dict, run_dir: Path, space, pred_dir: Path
                 p.write(pred_dir / "test_4d" / series.name / f"phase_{t:02d}")
                 times["test_4d"].append(p.seconds)
     return times
+
+
+#: seed offset of the wide-field test subjects (from ``DemoPlan.seed``; no other split uses it)
+ROI_SEED_OFFSET = 7000
+
+
+def _evaluate_roi(plan: DemoPlan, checkpoint: Path, space, fig_dir: Path) -> dict | None:
+    """``metrics["roi"]``: the same held-out subjects at 180 mm and at ``plan.roi_fov_mm`` (heart off-centre).
+
+    Each subject is rendered twice with its anatomy, pose and phase unchanged: on the 180 mm RAS grid
+    (``scanner=False``) at ``plan.size`` voxels, and over the wide field centred on the body at the same
+    voxel size. Both go through ``--roi auto`` (the committed localiser). Reported: whole-heart Dice of
+    the last block's S for each, the drop in points, and the localiser's centre error against the
+    labelled heart's centroid (mm) and its time.
+    """
+    from .frames import voxel_to_world
+    from .metrics.dice import dice
+    from .metrics.voxelize import mesh_to_labels
+    from .phantom import generate_subject
+    from .phantom.params import random_phase
+    from .prediction import Predictor
+
+    if plan.test_roi <= 0:
+        return None
+    pred = Predictor.from_checkpoint(checkpoint, space=space)
+    if pred.localiser is None:
+        log.warning("demo: no localiser (pretrained/localiser.pt); the wide-field test is skipped")
+        return None
+    wide_size = min(256, int(round(plan.size * plan.roi_fov_mm / 180.0)))
+    cases = []
+    for i in progress(range(plan.test_roi), desc="predict test_roi"):
+        seed = plan.seed + ROI_SEED_OFFSET + i
+        row = {"seed": seed}
+        for key, kw in (("180", dict(size=plan.size, scanner=False)),
+                        ("wide", dict(size=wide_size, scanner=False, fov_mm=plan.roi_fov_mm))):
+            s = generate_subject(seed, modality="ct", phase=random_phase(seed), **kw)
+            p = pred.predict_array(s.image, s.affine, "ct", name=f"seed {seed} ({key})")
+            m = p.mesh(-1, "S")
+            F = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
+            pl = mesh_to_labels(np.asarray(m.points), F, np.asarray(m.point_data["RegionId"]), s.labels.shape, s.affine)
+            heart = voxel_to_world(np.argwhere(s.labels > 0).mean(0, keepdims=True), s.affine)[0]
+            info = p.extra["roi"]
+            row[f"dice_{key}"] = float(dice(pl, s.labels)["WH"])
+            row[f"center_error_mm_{key}"] = float(np.linalg.norm(np.asarray(info["heart"]["center_mm"]) - heart))
+            row[f"localise_seconds_{key}"] = float(info["heart"]["seconds"])
+            row[f"read_{key}"] = info["read"]
+            if i == 0 and key == "wide":
+                from .frames import Cube
+                from .viz.slices import save_slices
+
+                c = Cube.from_dict(info["cube"])
+                half = c.extent / 2.0 + c.spacing / 2.0
+                b = np.asarray(info["heart"]["box_mm"]).reshape(2, 3)
+                idx = np.round(np.argwhere(s.labels > 0).mean(0))
+                save_slices(fig_dir / "roi_wide.png", s.image, pl, s.affine, index=idx, modality="ct",
+                            boxes=[(np.asarray(c.center) - half, np.asarray(c.center) + half, "tab:orange", "read"),
+                                   (b[0], b[1], "tab:cyan", "heart")],
+                            title=f"{plan.roi_fov_mm:.0f} mm field: the coarse pass's box and the cube read")
+        cases.append(row)
+    d180, dw = np.mean([r["dice_180"] for r in cases]), np.mean([r["dice_wide"] for r in cases])
+    return {"n": len(cases), "fov_mm": plan.roi_fov_mm, "dice_180": float(d180), "dice_wide": float(dw),
+            "dice_drop_pts": float(100 * (d180 - dw)),
+            "center_error_mm": float(np.mean([r["center_error_mm_wide"] for r in cases])),
+            "center_error_mm_max": float(np.max([r["center_error_mm_wide"] for r in cases])),
+            "localise_seconds": float(np.mean([r[f"localise_seconds_{k}"] for r in cases for k in ("180", "wide")])),
+            "cases": cases}
+
+
+def _roi_report(m: dict) -> str:
+    r = m.get("roi")
+    if not r:
+        return ""
+    L = [f"## Wide fields of view ({r['n']} held-out subjects at 180 mm and at {r['fov_mm']:.0f} mm, heart off-centre)", "",
+         f"Whole-heart Dice (S) {100 * r['dice_180']:.1f} at 180 mm, {100 * r['dice_wide']:.1f} at {r['fov_mm']:.0f} mm: "
+         f"a drop of **{r['dice_drop_pts']:.1f} points**. The coarse pass puts the heart's centre "
+         f"**{r['center_error_mm']:.1f} mm** (max {r['center_error_mm_max']:.1f} mm) from the labelled heart's centroid, "
+         f"in {r['localise_seconds']:.3f} s per volume.", "", "![the two passes](figures/roi_wide.png)", ""]
+    return "\n".join(L) + "\n"
 
 
 def _evaluate(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict:
@@ -391,10 +471,14 @@ def run_demo(out="runs/demo", plan: DemoPlan | None = None, fresh: bool = False,
     m = _metrics_json(ev, times, summary, time.perf_counter() - t0, _template_reference(space))
     if motion is not None:
         m["motion"] = _motion_json(motion)
+    roi = _evaluate_roi(plan, out / "train" / "best.pt", space, out / "figures")
+    if roi is not None:
+        m["roi"] = roi
     m["demo_seconds"] = time.perf_counter() - t0
     m["reused_stages"] = reused  # stages found done in --out (their time is not in demo_seconds)
     atomic_write_json(out / "metrics.json", m)
-    atomic_write_bytes(out / "report.md", (_report(out, m, ev, figs, plan, summary) + _motion_report(out, motion)).encode())
+    atomic_write_bytes(out / "report.md", (_report(out, m, ev, figs, plan, summary) + _motion_report(out, motion)
+                                                 + _roi_report(m)).encode())
     if export:
         _export(out, Path(export), m)
     return m
@@ -454,8 +538,9 @@ def _export(out: Path, dest: Path, m: dict) -> None:
             shutil.copyfile(out / "report.md", tmp / "report.md")
             shutil.copytree(out / "figures", tmp / "figures")
         atomic_write_json(tmp / "metrics.json", m)
-        if (dest / "README.md").is_file():  # hand-written documentation of the folder survives a re-export
-            shutil.copyfile(dest / "README.md", tmp / "README.md")
+        for keep_file in ("README.md", "localiser.pt"):  # the folder's documentation and the localiser survive
+            if (dest / keep_file).is_file():
+                shutil.copyfile(dest / keep_file, tmp / keep_file)
 
 
 def configure(p):

@@ -31,16 +31,47 @@ class NotebookError(AssertionError):
     """A notebook cell failed; the message holds the runner's output (the failing cell's traceback)."""
 
 
-def run_notebook(name: str, timeout: int = 600) -> "nbformat.NotebookNode":  # noqa: F821
-    """Run ``notebooks/<name>`` with ``HEARTKIT_FAST=1`` in the notebooks folder; return the executed notebook."""
+def inject_parameters(nb, parameters: dict):
+    """Insert a code cell assigning ``parameters`` right after ``nb``'s cell tagged ``parameters`` (papermill's convention).
+
+    The new cell is tagged ``injected-parameters``. Raises ``ValueError`` when no cell is tagged ``parameters``.
+    """
+    import nbformat
+
+    for i, c in enumerate(nb.cells):
+        if c.cell_type == "code" and "parameters" in c.get("metadata", {}).get("tags", []):
+            break
+    else:
+        raise ValueError("the notebook has no code cell tagged 'parameters' to override")
+    src = "# Parameters (injected)\n" + "\n".join(f"{k} = {v!r}" for k, v in parameters.items())
+    cell = nbformat.v4.new_code_cell(src)
+    cell.metadata["tags"] = ["injected-parameters"]
+    cell.id = "injected-parameters"
+    nb.cells.insert(i + 1, cell)
+    return nb
+
+
+def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None) -> "nbformat.NotebookNode":  # noqa: F821
+    """Run ``notebooks/<name>`` with ``HEARTKIT_FAST=1`` in its folder; return the executed notebook.
+
+    Args:
+        name: a path under ``notebooks/`` (``"01_synthetic_hearts.ipynb"``, ``"solutions/07_....ipynb"``).
+        timeout: seconds per cell.
+        parameters: optional ``{name: value}`` assigned in a cell inserted right after the notebook's cell
+            tagged ``parameters`` (values are written with ``repr``).
+    """
     import nbformat
 
     path = ROOT / "notebooks" / name
     env = dict(os.environ, HEARTKIT_FAST="1", HEARTKIT_NO_PROGRESS="1", MPLBACKEND="Agg",
                VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow", PYVISTA_OFF_SCREEN="true")
     with tempfile.TemporaryDirectory() as d:
-        out = Path(d) / name
-        proc = subprocess.run([sys.executable, "-c", _RUNNER, str(path), str(out), str(timeout), str(path.parent)],
+        src = path
+        if parameters:
+            src = Path(d) / ("in_" + path.name)
+            nbformat.write(inject_parameters(nbformat.read(path, as_version=4), parameters), src)
+        out = Path(d) / path.name
+        proc = subprocess.run([sys.executable, "-c", _RUNNER, str(src), str(out), str(timeout), str(path.parent)],
                               env=env, capture_output=True, text=True, timeout=timeout + 120)
         if proc.returncode != 0:
             raise NotebookError(f"{name} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}")

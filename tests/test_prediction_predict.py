@@ -37,7 +37,8 @@ def test_predict_writes_world_meshes_per_block(fx, predictor, tmp_path):
     pred = predictor.predict_file(fx.case / "image.nii.gz")
     paths = pred.write(tmp_path / "out")
     names = sorted(p.name for p in paths)
-    assert names == sorted([f"mesh_block{b}.vtp" for b in (1, 2, 3)] + [f"mesh_S_block{b}.vtp" for b in (1, 2, 3)])
+    assert names == sorted([f"mesh_block{b}.vtp" for b in (1, 2, 3)] + [f"mesh_S_block{b}.vtp" for b in (1, 2, 3)]
+                           + ["roi.json"])
     img, aff = read_nifti(fx.case / "image.nii.gz")
     assert pred.cube == Cube.for_image(img.shape, aff, H.SIZE)
     truth, _, _ = H.mesh_arrays(fx.case / "truth.vtp")
@@ -82,7 +83,7 @@ def test_cli_predict_prints_time_and_refuses_existing_out(fx, tmp_path, capsys):
     assert rc == 0, err
     assert re.search(r"case_077: \d+\.\d{3} s \(network\), 3 blocks", stdout), stdout
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"mesh_block{b}.vtp" for b in (1, 2, 3)] + [f"mesh_S_block{b}.vtp" for b in (1, 2, 3)])
+        [f"mesh_block{b}.vtp" for b in (1, 2, 3)] + [f"mesh_S_block{b}.vtp" for b in (1, 2, 3)] + ["roi.json", "roi.png"])
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
     rc, _, err = H.cli(["predict", fx.case / "image.nii.gz", "--checkpoint", fx.ckpt, "--out", out], capsys)
     assert rc == 2 and "already exists" in err

@@ -23,13 +23,21 @@ def save_checkpoint(path, model: HeartDeformNet, extra: dict | None = None) -> P
     return Path(path)
 
 
+def read_torch_file(path, what: str = "checkpoint"):
+    """``torch.load`` of a weights-only file on the CPU, with errors that name the file and what it should be.
+
+    Raises:
+        MissingFileError (no such file), FileFormatError (not readable by ``torch.load``).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"{path}: no such {what}")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:
+        raise FileFormatError(f"{path}: not a readable {what} ({type(e).__name__}: {e})") from None
+
+
 def load_checkpoint(path, space, device=None) -> HeartDeformNet:
     """Rebuild the model saved at ``path`` for ``space`` (:class:`~heartkit.errors.MismatchError` if not its space)."""
-    path = Path(path)
-    if not path.exists():
-        raise MissingFileError(f"{path}: no such checkpoint")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:
-        raise FileFormatError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from None
-    return HeartDeformNet.from_checkpoint(payload, space, device=device)
+    return HeartDeformNet.from_checkpoint(read_torch_file(path), space, device=device)

@@ -27,6 +27,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="cut a random top or bottom slab off each image (or --crop top / --crop bottom); the ground truth stays whole")
     parser.add_argument("--variant", default="wh", help="wh (pulmonary veins and venae cavae in LA / RA) or mmwhs; default wh")
     parser.add_argument("--spacing", type=float, default=None, help="isotropic RAS voxel spacing in mm (replaces each subject's field of view, slice spacing and axis codes)")
+    parser.add_argument("--fov-mm", type=float, default=None, metavar="F",
+                        help="every subject's field of view in mm (100-400; default: each subject's own draw, 190-250); "
+                             "wide fields are centred on the body, with the heart off-centre as in a chest scan")
     parser.add_argument("--workers", type=int, default=1, help="processes generating subjects in parallel (same files); default 1")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -46,7 +49,8 @@ def run(args) -> int:
             raise InputError(f"--phase: expected a number in [0, 1) or 'random', got {args.phase!r}") from None
     out = write_cohort(args.out, n=args.n, size=args.size, modality=args.modality, seed=args.seed,
                        phases=args.phases, crop=args.crop, variant=args.variant, spacing=args.spacing,
-                       show_progress=not args.no_progress, phase=phase, workers=args.workers)
+                       show_progress=not args.no_progress, phase=phase, workers=args.workers,
+                       fov_mm=args.fov_mm)
     man = json.loads((out / "manifest.json").read_text())
     print(f"wrote {man['n']} subject(s) to {out} ({man['modality']}, {man['size']}^3, variant {man['variant']})")
     for s in man["subjects"][:20]:

@@ -43,7 +43,7 @@ def _check_int(value, name: str, lo: int, hi: int | None = None) -> int:
 
 
 def cohort_command(out, n, size, modality, seed, phases=None, crop=False, variant="wh", spacing=None,
-                   phase=None) -> str:
+                   phase=None, fov_mm=None) -> str:
     """The ``heartkit phantom`` command line that writes this cohort (recorded in the manifest)."""
     cmd = f"heartkit phantom --out {out} --n {n} --size {size} --modality {modality} --seed {seed}"
     if phases:
@@ -56,6 +56,8 @@ def cohort_command(out, n, size, modality, seed, phases=None, crop=False, varian
         cmd += f" --variant {variant}"
     if spacing is not None:
         cmd += f" --spacing {spacing}"
+    if fov_mm is not None:
+        cmd += f" --fov-mm {fov_mm:g}"
     return cmd
 
 
@@ -112,7 +114,7 @@ def _write_one(job) -> dict:
 
 def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 0, phases: int | None = None,
                  crop=False, variant: str = "wh", spacing: float | None = None, show_progress: bool = True,
-                 phase=None, workers: int = 1) -> Path:
+                 phase=None, workers: int = 1, fov_mm: float | None = None) -> Path:
     """Generate and write a cohort folder (all or nothing).
 
     Args:
@@ -126,6 +128,8 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
             (:func:`~heartkit.phantom.params.random_phase`), so the cohort covers the whole cycle.
         show_progress: a progress bar over subjects.
         workers: processes that generate subjects in parallel (the files are the same for any number).
+        fov_mm: every subject's field of view (100-400 mm) instead of its own draw; wide fields are centred
+            on the body, with the heart off-centre (:func:`~heartkit.phantom.subject.field_center`).
     Returns:
         the folder.
     Raises:
@@ -159,7 +163,19 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
         if any(out.iterdir()):
             raise OutputExistsError(f"{out}: exists and is not empty; choose a new folder")
     options = {} if spacing is None else {"spacing": spacing}
-    command = cohort_command(out, n, size, modality, seed, phases, crop, variant, spacing, phase)
+    if fov_mm is not None:
+        if spacing is not None:
+            raise InputError("fov_mm: cannot be combined with spacing (the field of view sets the spacing)")
+        from .subject import MAX_FOV_MM
+
+        try:
+            fov_mm = float(fov_mm)
+        except (TypeError, ValueError):
+            raise InputError(f"fov_mm: expected a number of mm, got {fov_mm!r}") from None
+        if not 100.0 <= fov_mm <= MAX_FOV_MM:
+            raise InputError(f"fov_mm: must be between 100 and {MAX_FOV_MM:g} mm, got {fov_mm:g}")
+        options["fov_mm"] = fov_mm
+    command = cohort_command(out, n, size, modality, seed, phases, crop, variant, spacing, phase, fov_mm)
     from .. import __version__
 
     manifest = {
@@ -172,7 +188,8 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
         "phases": phases,
         "crop": crop,
         "phase": phase,
-        "fov_mm": "per subject (params.scanner.fov_mm)" if spacing is None else spacing * (size - 1),
+        "fov_mm": (fov_mm if fov_mm is not None else
+                   "per subject (params.scanner.fov_mm)" if spacing is None else spacing * (size - 1)),
         "seeds": [seed + i for i in range(n)],
         "distributions": P.distributions(),
         "subjects": [],

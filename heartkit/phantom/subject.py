@@ -33,7 +33,9 @@ log = get_logger(__name__)
 
 __all__ = ["Subject", "generate_subject", "generate_labels", "reference_subject", "world_grid", "grid_affine"]
 
-OPTIONS = ("spacing", "pose", "warp", "noise", "scanner")
+OPTIONS = ("spacing", "pose", "warp", "noise", "scanner", "fov_mm")
+#: the widest field of view the phantom renders (mm): a chest CT's whole axial field
+MAX_FOV_MM = 400.0
 
 
 @dataclass
@@ -138,19 +140,38 @@ class Subject:
         return Path(folder)
 
 
-def grid_affine(size: int, spacing: float) -> np.ndarray:
-    """``(4, 4)`` voxel -> world affine of the phantom grid: RAS, isotropic, centred on the origin."""
+def grid_affine(size: int, spacing: float, center=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """``(4, 4)`` voxel -> world affine of the phantom grid: RAS, isotropic, centred on ``center`` (mm; the heart
+    sits near the origin)."""
     A = np.eye(4)
     A[:3, :3] *= spacing
-    A[:3, 3] = -spacing * (size - 1) / 2.0
+    A[:3, 3] = np.asarray(center, np.float64) - spacing * (size - 1) / 2.0
     return A
 
 
-def world_grid(size: int, spacing: float) -> np.ndarray:
+def world_grid(size: int, spacing: float, center=(0.0, 0.0, 0.0)) -> np.ndarray:
     """World mm of every voxel centre, ``(3, size**3)`` float32, C order of ``[i, j, k]``."""
-    ax = (np.arange(size, dtype=np.float64) * spacing - spacing * (size - 1) / 2.0).astype(np.float32)
-    I, J, K = np.meshgrid(ax, ax, ax, indexing="ij")
+    c = np.asarray(center, np.float64)
+    axes = [(np.arange(size, dtype=np.float64) * spacing - spacing * (size - 1) / 2.0 + c[d]).astype(np.float32)
+            for d in range(3)]
+    I, J, K = np.meshgrid(*axes, indexing="ij")
     return np.stack([I.ravel(), J.ravel(), K.ravel()])
+
+
+def field_center(seed, fov_mm: float, torso: dict) -> np.ndarray:
+    """Where a wide field of view is centred, world mm (RAS; the heart sits near the origin).
+
+    A chest scan is centred on the body, not on the heart: the heart lies left of the field's centre,
+    in front of it, and anywhere along the body's axis. The offset grows from nothing at 250 mm (the
+    fields the training data uses, centred on the heart) to its full size at 350 mm and above: 5 to
+    40 mm to the heart's right (+x), the body's centre behind the heart (``torso["body_center_y"]``)
+    give or take 10 mm, and up to 60 mm up or down. Drawn from the seed on a stream of its own (the
+    anatomy does not change).
+    """
+    room = float(np.clip((float(fov_mm) - 250.0) / 100.0, 0.0, 1.0))
+    rng = np.random.default_rng([0 if seed is None else int(seed), 0xF0F])
+    x, dy, z = rng.uniform(5.0, 40.0), rng.uniform(-10.0, 10.0), rng.uniform(-60.0, 60.0)
+    return room * np.array([x, torso["body_center_y"] + dy, z])
 
 
 def _check_spacing(spacing, size: int, fov_mm: float = P.FOV_MM) -> float:
@@ -170,10 +191,10 @@ def _volumes(labels: np.ndarray, spacing: float) -> dict:
     return {STRUCTURES[l]: float(counts[l] * spacing**3 / 1000.0) for l in sorted(STRUCTURES)}
 
 
-def _labels(params: dict, size: int, spacing: float, phase: float, variant: str):
+def _labels(params: dict, size: int, spacing: float, phase: float, variant: str, center=(0.0, 0.0, 0.0)):
     """The label map and what made it: ``(labels (I,J,K) uint8, heart, pose, X world (3,N), P canonical (3,N))``."""
     pose = Pose(params["pose"], params["warp"], params["warp_modes"])
-    X = world_grid(size, spacing)
+    X = world_grid(size, spacing, center)
     Pc = pose.world_to_canonical(X)
     heart = anatomy.build_heart(params, phase, variant)
     labels = compose.compose(compose.evaluate(heart, Pc), (size, size, size))
@@ -209,6 +230,19 @@ def _make(params: dict, seed, size, modality, phase, variant, crop, options) -> 
     use_scanner = options.get("scanner", True) is not False and options.get("spacing") is None
     if not use_scanner:  # the render grid as it is: isotropic RAS at the fixed field of view
         params["scanner"] = P.draw_scanner(None)
+    center = np.zeros(3)
+    if options.get("fov_mm") is not None:
+        try:
+            fov = float(options["fov_mm"])
+        except (TypeError, ValueError):
+            raise InputError(f"fov_mm: expected a number of mm, got {options['fov_mm']!r}") from None
+        if not (100.0 <= fov <= MAX_FOV_MM):
+            raise InputError(f"fov_mm: must be between 100 and {MAX_FOV_MM:g} mm, got {options['fov_mm']!r}")
+        if options.get("spacing") is not None:
+            raise InputError("fov_mm: cannot be combined with spacing (the field of view sets the spacing)")
+        params["scanner"]["fov_mm"] = fov
+        center = field_center(seed, fov, params["torso"])
+        params["scanner"]["field_center_mm"] = center.tolist()
     spacing = _check_spacing(options.get("spacing"), size, params["scanner"]["fov_mm"])
     if options.get("pose", True) is False:
         params["pose"].update(rot_x=0.0, rot_y=0.0, rot_z=0.0, tx=0.0, ty=0.0, tz=0.0, scale=1.0)
@@ -216,14 +250,14 @@ def _make(params: dict, seed, size, modality, phase, variant, crop, options) -> 
         params["warp"]["amplitude"] = 0.0
     streams = P.rngs(0 if seed is None else seed)
 
-    labels, heart, pose, X, Pc = _labels(params, size, spacing, phase, variant)
+    labels, heart, pose, X, Pc = _labels(params, size, spacing, phase, variant, center)
     cls = torso.tissue_classes(labels, X, Pc, heart, params["torso"], spacing)
     # per-phase noise: a 4D series shares its anatomy but not its noise
     noise_rng = np.random.default_rng([0 if seed is None else seed, int(round(phase * 1e6)), 7])
     if options.get("noise", True) is False:
         params[modality]["noise"] = 0.0
     img = image_mod.synthesize(modality, cls, params, spacing, noise_rng, X)
-    affine = grid_affine(size, spacing)
+    affine = grid_affine(size, spacing, center)
     caps = []
     for cp in heart.caps:
         caps.append({
@@ -270,7 +304,9 @@ def generate_subject(seed, size: int = 64, modality: str = "ct", phase: float = 
             and labels along k; the ground truth stays whole.
         options: ``spacing`` (mm, an isotropic RAS grid of that spacing), ``scanner=False`` (the
             isotropic RAS render grid at ``FOV_MM`` instead of the subject's field of view, slice
-            spacing and axis codes), ``pose=False`` / ``warp=False`` (canonical placement), ``noise=False``.
+            spacing and axis codes), ``pose=False`` / ``warp=False`` (canonical placement), ``noise=False``,
+            ``fov_mm`` (100-400 mm: this field of view instead of the subject's own; a wide one is
+            centred on the body with the heart off-centre, :func:`field_center`).
     Returns:
         :class:`Subject`.
     Raises:

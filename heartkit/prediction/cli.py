@@ -10,6 +10,8 @@ import csv
 import io
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import InputError, MissingFileError
 
 
@@ -22,6 +24,14 @@ def configure(p):
     p.add_argument("--template", default=None, help="another template (.vtp, same frame) to deform through interpolated W")
     p.add_argument("--handles", type=int, nargs="+", default=None, help="handle counts per block, e.g. 75 75 600")
     p.add_argument("--modality", choices=["ct", "mr"], default=None, help="default: subject.json, else guessed")
+    p.add_argument("--roi", default="auto", metavar="auto|full|x0,y0,z0,x1,y1,z1",
+                   help="the region the model reads: auto (default: a coarse pass finds the heart; images wider than "
+                        "260 mm are read as a 220 mm cube around it), full (the whole image), or a box in world mm "
+                        "(write --roi=-60,-50,... when it starts with a minus sign); written to roi.json and drawn in "
+                        "roi.png")
+    p.add_argument("--localiser", default="auto", metavar="LOCALISER.pt",
+                   help="heart localiser for --roi auto (default: localiser.pt next to the checkpoint, else "
+                        "pretrained/localiser.pt)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder")
 
 
@@ -58,13 +68,46 @@ def _cases(inputs) -> list[tuple[str, Path, str]]:
     return out
 
 
+def path_of(cases, name):
+    return next(p for n, p, _k in cases if n == name)
+
+
+def _roi_figure(path, source, prediction) -> None:
+    """``roi.png``: slices through the cube the model read, the heart's box and that cube drawn (world mm)."""
+    from ..frames import Cube, world_to_voxel
+    from ..io.nifti import read_nifti
+    from ..prediction.series import check_series
+    from ..viz.slices import save_slices
+
+    info = prediction.extra.get("roi") or {}
+    source = Path(source)
+    if source.is_dir():
+        source = check_series(source).files[0]
+    data, affine = read_nifti(source, ndim=(3, 4), dtype=np.float32)
+    if data.ndim == 4:
+        data = data[..., 0]
+    cube = Cube.from_dict(info["cube"]) if "cube" in info else prediction.cube
+    half = cube.extent / 2.0 + cube.spacing / 2.0
+    boxes = [(np.asarray(cube.center) - half, np.asarray(cube.center) + half, "tab:orange", "read by the model")]
+    centre = np.asarray(cube.center)
+    if "heart" in info:
+        b = np.asarray(info["heart"]["box_mm"]).reshape(2, 3)
+        boxes.append((b[0], b[1], "tab:cyan", "heart (coarse pass)"))
+        centre = np.asarray(info["heart"]["center_mm"])
+    index = np.clip(np.round(world_to_voxel(centre, affine)[0]), 0, np.array(data.shape) - 1)
+    save_slices(path, data, None, affine, index=index, boxes=boxes, title=f"roi: {info.get('mode', 'full')}")
+
+
 def run(args) -> int:
     from ..io.atomic import atomic_dir, atomic_write_bytes
     from ..template.core import read_template
     from .predictor import Predictor, volume_table
 
+    from ..roi import parse_roi
+
+    roi = parse_roi(args.roi)
     cases = _cases(args.inputs)
-    pred = Predictor.from_checkpoint(args.checkpoint, space=args.space)
+    pred = Predictor.from_checkpoint(args.checkpoint, space=args.space, localiser=args.localiser)
     if args.handles:
         pred.set_handles(args.handles)
     onto = read_template(args.template) if args.template else None
@@ -72,12 +115,13 @@ def run(args) -> int:
     results = []
     for name, path, kind in cases:
         if kind == "image":
-            results.append((name, [pred.predict_file(path, args.modality, onto, onto_w)], kind))
+            results.append((name, [pred.predict_file(path, args.modality, onto, onto_w, roi)], kind))
         else:
-            results.append((name, pred.predict_series(path, args.modality, onto, onto_w), kind))
+            results.append((name, pred.predict_series(path, args.modality, onto, onto_w, roi), kind))
     with atomic_dir(args.out, overwrite=args.overwrite) as tmp:
         for name, preds, kind in results:
             base = tmp / name if len(results) > 1 or kind != "image" else tmp
+            _roi_figure(base / "roi.png", path_of(cases, name), preds[0])
             if kind == "image":
                 preds[0].write(base)
                 print(f"{name}: {preds[0].seconds:.3f} s (network), {len(preds[0].blocks)} blocks -> {Path(args.out) / base.relative_to(tmp)}")

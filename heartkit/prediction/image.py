@@ -32,7 +32,8 @@ class PreparedImage:
     name: str
 
 
-def prepare_array(image, affine, size: int, modality: str | None = None, name: str = "image", fit: str = "max") -> PreparedImage:
+def prepare_array(image, affine, size: int, modality: str | None = None, name: str = "image", fit: str = "max",
+                  cube: Cube | None = None) -> PreparedImage:
     """Normalise and resample a 3D image array onto the model's input cube.
 
     Args:
@@ -42,6 +43,8 @@ def prepare_array(image, affine, size: int, modality: str | None = None, name: s
         modality: ``"ct"`` / ``"mr"`` (default: guessed from the intensities).
         name: how errors refer to the image.
         fit: cube fit (:meth:`heartkit.frames.Cube.for_image`).
+        cube: the cube to read instead (world mm, e.g. around a located heart, :mod:`heartkit.roi`);
+            its size must be ``size``; voxels outside the image read as background.
     Returns:
         a :class:`PreparedImage`.
     """
@@ -55,7 +58,10 @@ def prepare_array(image, affine, size: int, modality: str | None = None, name: s
     if modality is None:
         modality = guess_modality(a)
     norm = normalize_intensity(a, modality, name=name)
-    cube = Cube.for_image(a.shape, affine, size, fit=fit)
+    if cube is None:
+        cube = Cube.for_image(a.shape, affine, size, fit=fit)
+    elif cube.size != size:
+        raise InputError(f"cube: has {cube.size} voxels per axis, the model takes {size}")
     vol = sample_volume(norm, affine, cube, order=1, cval=BACKGROUND)
     t = torch.from_numpy(np.ascontiguousarray(vol, dtype=np.float32))[None, None]
     return PreparedImage(t, cube, tuple(a.shape), np.asarray(affine, np.float64), modality, name)

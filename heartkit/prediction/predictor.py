@@ -58,13 +58,17 @@ class Prediction:
     def write(self, out_dir) -> list[Path]:
         """Write every block's meshes (``mesh_block{b}.vtp`` = V, ``mesh_S_block{b}.vtp`` = S, world mm) atomically.
 
-        A swapped template adds ``mesh_onto_block{b}.vtp``. Returns the written paths.
+        A swapped template adds ``mesh_onto_block{b}.vtp``; the region the model read (``extra["roi"]``)
+        goes to ``roi.json``. Returns the written paths.
         """
+        from ..io import atomic_write_json
         from ..io.mesh import write_mesh
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = []
+        if "roi" in self.extra:
+            paths.append(atomic_write_json(out / "roi.json", self.extra["roi"]))
         for b in range(len(self.blocks)):
             paths.append(write_mesh(out / f"mesh_block{b + 1}.vtp", self.mesh(b, "V")))
             paths.append(write_mesh(out / f"mesh_S_block{b + 1}.vtp", self.mesh(b, "S")))
@@ -168,6 +172,27 @@ def build_default_space(space_hash: str, recipe=None, template_hash=None, counts
     return None
 
 
+#: the committed localiser (used when a checkpoint has none next to it)
+REPO_LOCALISER = Path(__file__).resolve().parents[2] / "pretrained" / "localiser.pt"
+
+
+def _find_localiser(localiser, checkpoint: Path):
+    """A :class:`heartkit.roi.Localiser` for ``Predictor.from_checkpoint`` (see there), or None."""
+    from ..roi import load_localiser
+
+    if localiser is None:
+        return None
+    if isinstance(localiser, (str, Path)) and str(localiser) != "auto":
+        return load_localiser(localiser)[0]
+    if not isinstance(localiser, (str, Path)):
+        return localiser  # a Localiser module
+    for p in (checkpoint.parent / "localiser.pt", REPO_LOCALISER):
+        if p.is_file():
+            log.info("localiser: %s", p)
+            return load_localiser(p)[0]
+    return None
+
+
 class Predictor:
     """A trained model plus its deformation space, ready to mesh images.
 
@@ -176,13 +201,15 @@ class Predictor:
         space: its :class:`~heartkit.space.DeformationSpace`.
     """
 
-    def __init__(self, model, space):
+    def __init__(self, model, space, localiser=None):
         self.model = model.eval()
         self.space = space
         self.size = int(model.config.input_size)
+        self.localiser = localiser
+        self._warned_no_localiser = False
 
     @classmethod
-    def from_checkpoint(cls, checkpoint, space=None, device=None) -> "Predictor":
+    def from_checkpoint(cls, checkpoint, space=None, device=None, localiser="auto") -> "Predictor":
         """Load a checkpoint (a training checkpoint or a model checkpoint).
 
         Args:
@@ -191,6 +218,8 @@ class Predictor:
                 checkpoint records (:func:`locate_space`: next to the checkpoint, in ``templates/``,
                 in the space cache) or else rebuild it once from a committed default template
                 (:func:`build_default_space`, about a minute, then cached).
+            localiser: the heart localiser for ``roi="auto"``: a path, ``None`` (none), or ``"auto"``:
+                ``localiser.pt`` next to the checkpoint, else the committed ``pretrained/localiser.pt``.
         """
         from ..nn.model import HeartDeformNet
         from ..space import DeformationSpace
@@ -220,7 +249,7 @@ class Predictor:
             model = HeartDeformNet.from_checkpoint(payload, space, device=device)
         except (FileFormatError, MismatchError) as e:  # their messages say "payload: ..."; name the file
             raise type(e)(f"{checkpoint}: {_one_line(str(e)).removeprefix('payload: ')}") from None
-        return cls(model, space)
+        return cls(model, space, _find_localiser(localiser, checkpoint))
 
     def set_handles(self, counts) -> None:
         """Use other handle sets of the space at inference (e.g. ``[75, 75, 75]``)."""
@@ -231,6 +260,51 @@ class Predictor:
         from ..space import space_onto
 
         return space_onto(self.space, other.vertices)
+
+    def region(self, image, affine, modality: str, roi="auto", name: str = "image") -> tuple[Cube, dict]:
+        """The cube the model reads for an image, and what was chosen (``roi.json``).
+
+        Args:
+            image: ``[I, J, K]`` array, voxel frame. affine: ``(4, 4)`` voxel -> world mm. modality: ``ct``/``mr``.
+            roi: ``"auto"`` (locate the heart; an image no wider than :data:`heartkit.roi.locate.FULL_MAX_MM`
+                is read whole as in training, a wider one as a :data:`~heartkit.roi.locate.ROI_EXTENT_MM`
+                cube around the heart), ``"full"`` (the whole image), a ``(2, 3)`` box in world mm (a cube
+                over it), or a :class:`~heartkit.frames.Cube` (used as is: one region for a whole series).
+            name: the image, for messages.
+        Returns:
+            ``(cube, info)``; ``info`` holds ``"mode"``, ``"cube"`` and, with ``auto``, the localiser's
+            ``"heart"`` (:meth:`heartkit.roi.HeartRegion.to_dict`).
+        """
+        from ..roi.locate import FULL_MAX_MM, ROI_EXTENT_MM, check_box, locate_heart, roi_cube
+
+        a = np.asarray(image)
+        full = Cube.for_image(a.shape, affine, self.size)
+        if isinstance(roi, Cube):
+            if roi.size != self.size:
+                roi = roi.resized(self.size)
+            return roi, {"mode": "given", "cube": roi.to_dict()}
+        if isinstance(roi, str) and roi not in ("auto", "full"):
+            raise InputError(f"roi: expected 'auto', 'full', a Cube or a (2, 3) box in world mm, got {roi!r}")
+        if isinstance(roi, str) and roi == "full":
+            return full, {"mode": "full", "cube": full.to_dict()}
+        if isinstance(roi, str) and roi == "auto":
+            if self.localiser is None:
+                if not self._warned_no_localiser:
+                    log.warning("roi auto: no localiser (localiser.pt) found; reading whole images (--roi full)")
+                    self._warned_no_localiser = True
+                return full, {"mode": "full", "cube": full.to_dict(), "note": "no localiser: read the whole image"}
+            heart = locate_heart(self.localiser, a, affine, modality, name=name)
+            if full.extent <= FULL_MAX_MM:
+                cube, read = full, f"whole image (longest extent {full.extent:.0f} mm <= {FULL_MAX_MM:.0f} mm)"
+            else:
+                cube, read = roi_cube(heart.center, self.size, ROI_EXTENT_MM), f"{ROI_EXTENT_MM:.0f} mm around the heart"
+            return cube, {"mode": "auto", "read": read, "cube": cube.to_dict(), "heart": heart.to_dict()}
+        box = np.asarray(roi, np.float64)
+        if box.shape != (2, 3):
+            raise InputError(f"roi: expected 'auto', 'full', a Cube or a (2, 3) box in world mm, got {roi!r}")
+        check_box(box, a.shape, affine, name)
+        cube = Cube(tuple((box[0] + box[1]) / 2.0), float((box[1] - box[0]).max()), self.size)
+        return cube, {"mode": "box", "box_mm": box.ravel().tolist(), "cube": cube.to_dict()}
 
     def predict_prepared(self, prep: PreparedImage, onto: Template | None = None, onto_weights=None) -> Prediction:
         """Run the network on a :class:`~heartkit.prediction.image.PreparedImage`."""
@@ -256,7 +330,7 @@ class Predictor:
         return Prediction(blocks, prep.cube, self.space.template, secs, prep.name, onto_v, onto)
 
     def predict_array(self, image, affine, modality: str | None = None, name: str = "image", onto: Template | None = None,
-                      onto_weights=None) -> Prediction:
+                      onto_weights=None, roi="auto") -> Prediction:
         """Predict meshes for a 3D image array.
 
         Args:
@@ -266,42 +340,65 @@ class Predictor:
             onto: another template in the training template's frame to deform too.
             onto_weights: its W per handle count (default: interpolated now; pass
                 :meth:`onto_weights` once to reuse it across images).
+            roi: the region the model reads (:meth:`region`): ``"auto"``, ``"full"``, a box or a Cube.
+        Returns:
+            :class:`Prediction` (meshes in the image's world mm); ``extra["roi"]`` says what was read.
         """
+        from ..data.preprocess import guess_modality
+
         t0 = time.perf_counter()
-        prep = prepare_array(image, affine, self.size, modality=modality, name=name)
+        a = np.asarray(image)
+        if modality is None and a.ndim == 3:
+            modality = guess_modality(a)
+        cube, info = self.region(a, affine, modality, roi, name) if a.ndim == 3 else (None, {})
+        prep = prepare_array(a, affine, self.size, modality=modality, name=name, cube=cube)
         pred = self.predict_prepared(prep, onto=onto, onto_weights=onto_weights)
         pred.extra["total_seconds"] = time.perf_counter() - t0
+        pred.extra["roi"] = info
         return pred
 
-    def predict_file(self, path, modality: str | None = None, onto: Template | None = None, onto_weights=None) -> Prediction:
+    def predict_file(self, path, modality: str | None = None, onto: Template | None = None, onto_weights=None,
+                     roi="auto") -> Prediction:
         """Predict meshes for a 3D NIfTI file (modality from a neighbouring subject.json, else guessed)."""
         from ..io.nifti import read_nifti
 
         data, affine = read_nifti(path, ndim=3, dtype=np.float32)
-        return self.predict_array(data, affine, modality or read_modality(path), str(path), onto, onto_weights)
+        return self.predict_array(data, affine, modality or read_modality(path), str(path), onto, onto_weights, roi)
 
     def predict_series(self, source, modality: str | None = None, onto: Template | None = None,
-                       onto_weights=None) -> list[Prediction]:
+                       onto_weights=None, roi="auto") -> list[Prediction]:
         """Predict every phase of a 4D series: a 4D NIfTI file, or a folder of ``phase_*/image.nii.gz``.
 
-        Every phase uses the same template, so vertex ids correspond across time.
+        Every phase uses the same template, so vertex ids correspond across time, and the same
+        region: ``roi`` is resolved on the first phase (the heart located there) and that cube is
+        read in every phase, so vertex trajectories stay in one frame.
         The series is checked first (:func:`heartkit.prediction.series.check_series`: every
         phase on one voxel grid, at least two phases; a 3D file is one phase), so a bad
         series fails before any phase is predicted.
         """
         from .._log import progress
+        from ..data.preprocess import guess_modality
         from ..io.nifti import read_nifti
         from .series import check_series
 
         source = Path(source)
         info = check_series(source)
         if info.kind == "folder":
-            return [self.predict_file(f, modality, onto, onto_weights) for f in progress(info.files, desc="phases")]
-        data, affine = read_nifti(source, ndim=(3, 4), dtype=np.float32)
-        if data.ndim == 3:
-            return [self.predict_array(data, affine, modality, str(source), onto, onto_weights)]
-        return [self.predict_array(data[..., t], affine, modality, f"{source}[t={t}]", onto, onto_weights)
-                for t in progress(range(data.shape[3]), desc="phases")]
+            first, affine = read_nifti(info.files[0], ndim=3, dtype=np.float32)
+            modality = modality or read_modality(info.files[0]) or guess_modality(first)
+            cube, roi_info = self.region(first, affine, modality, roi, str(info.files[0]))
+            preds = [self.predict_file(f, modality, onto, onto_weights, cube) for f in progress(info.files, desc="phases")]
+        else:
+            data, affine = read_nifti(source, ndim=(3, 4), dtype=np.float32)
+            if data.ndim == 3:
+                return [self.predict_array(data, affine, modality, str(source), onto, onto_weights, roi)]
+            modality = modality or guess_modality(data[..., 0])
+            cube, roi_info = self.region(data[..., 0], affine, modality, roi, f"{source}[t=0]")
+            preds = [self.predict_array(data[..., t], affine, modality, f"{source}[t={t}]", onto, onto_weights, cube)
+                     for t in progress(range(data.shape[3]), desc="phases")]
+        for p in preds:
+            p.extra["roi"] = dict(roi_info, series="one region for every phase, resolved on the first")
+        return preds
 
 
 def volume_table(predictions: list[Prediction], block: int = -1, kind: str = "S") -> list[dict]:

@@ -80,7 +80,8 @@ def _plane(vol: np.ndarray, A: np.ndarray, plane: str, index: int):
 
 
 def slice_figure(image, labels=None, affine=None, index=None, planes=PLANES, window=None, modality=None,
-                 alpha: float = 0.4, title: str | None = None, panel_size: float = 3.6, show_labels_only: bool = False):
+                 alpha: float = 0.4, title: str | None = None, panel_size: float = 3.6, show_labels_only: bool = False,
+                 boxes=None):
     """A matplotlib figure with one panel per plane (and, with labels, a second row with the overlay).
 
     Args:
@@ -95,6 +96,8 @@ def slice_figure(image, labels=None, affine=None, index=None, planes=PLANES, win
         alpha: label overlay opacity.
         title: figure title.
         show_labels_only: one row with the overlay only (no plain image row).
+        boxes: boxes to draw on every panel: ``[(lo (3,), hi (3,), colour, label), ...]``, world mm (RAS),
+            e.g. the heart's box and the cube the model read (``heartkit predict``'s ``roi.png``).
     Returns:
         ``matplotlib.figure.Figure`` (not shown; use :func:`save_slices` to write a PNG).
     """
@@ -152,6 +155,14 @@ def slice_figure(image, labels=None, affine=None, index=None, planes=PLANES, win
                 li, extent, flip, (xl, yl) = _plane(lab, A, p, k)
                 ax.imshow(np.ma.masked_equal(li, 0), origin="lower", cmap=cmap, vmin=0, vmax=cmap.N - 1,
                           alpha=alpha if vol is not None else 1.0, extent=extent, interpolation="nearest")
+            for lo, hi, colour, text in boxes or ():
+                from matplotlib.patches import Rectangle
+
+                a0, a1 = {"axial": (0, 1), "coronal": (0, 2), "sagittal": (1, 2)}[p]
+                ax.add_patch(Rectangle((lo[a0], lo[a1]), hi[a0] - lo[a0], hi[a1] - lo[a1], fill=False, lw=1.2,
+                                       ec=colour, label=text))
+                if c == 0 and r == 0 and text:
+                    ax.legend(fontsize=6, loc="upper right", framealpha=0.6)
             if flip[0]:  # radiological: the patient's right (and, sagittally, anterior) on the viewer's left
                 ax.set_xlim(max(extent[:2]), min(extent[:2]))
             ax.set_title(f"{p} ({'ijk'[which[p]]} = {k})", fontsize=9)

@@ -25,23 +25,35 @@ def code(text: str):
 
 
 def write(cells, name: str) -> Path:
-    """Write ``cells`` to ``notebooks/<name>`` (outputs stripped) and return the path."""
+    """Write ``cells`` to ``notebooks/<name>`` (outputs stripped) and return the path.
+
+    ``name`` may sit in a subfolder (``"solutions/07_..._solutions.ipynb"``); cell ids stay stable
+    (``nb07-00``, ``nb07s-00`` for a solutions notebook) so regenerating gives no spurious diff.
+    """
     nb = nbformat.v4.new_notebook()
     nb.cells = cells
     nb.metadata = {
         "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
         "language_info": {"name": "python"},
     }
-    stem = name.split("_")[0]
+    stem = Path(name).name.split("_")[0] + ("s" if "/" in name else "")
     for i, c in enumerate(nb.cells):
-        c.id = f"nb{stem}-{i:02d}"                     # stable ids: regenerating gives no spurious diff
+        c.id = f"nb{stem}-{i:02d}"
         if c.cell_type == "code":
             c.outputs = []
             c.execution_count = None
     nbformat.validate(nb)
     path = NOTEBOOKS / name
+    path.parent.mkdir(exist_ok=True)
     nbformat.write(nb, path)
     return path
+
+
+def parameters(text: str):
+    """A code cell tagged ``parameters`` (papermill's convention): the notebook's knobs, which a runner may override."""
+    c = code(text)
+    c.metadata["tags"] = ["parameters"]
+    return c
 
 
 # --------------------------------------------------------------------------- common cells

@@ -23,7 +23,8 @@ cells = [
     3. **surface-distance maps**: where on the mesh the error is;
     4. **caps** and their planarity, next to the template's own values;
     5. **self-intersections**, and a deliberately folded mesh to see the detector work;
-    6. a **4D sequence**: one mesh per phase with the same vertices, and its volume curves (ejection fraction).
+    6. a **4D sequence**: one mesh per phase with the same vertices, and its volume curves (ejection fraction);
+    7. a **wide field of view**: the coarse pass that finds the heart, then the fine pass that meshes it.
 
     With `HEARTKIT_FAST=1` (tests, CI) fewer cases are evaluated.
     """),
@@ -343,6 +344,59 @@ cells = [
     print(f"wall motion ED -> ES: median {np.median(motion):.2f} mm, max {motion.max():.2f} mm")
     show(m_ed, views=("anterior", "left"), scalars="motion_mm", cmap="viridis", window_size=(380, 380),
          titles=[f"motion phase {ed} -> {es} (mm), anterior", "left"])
+    """),
+    md(r"""
+    ## 7 · A scan as it comes: find the heart, then mesh it
+
+    A chest CT covers 300-400 mm, centred on the body, not on the heart; the model was trained on fields
+    of 190-250 mm around the heart. Fitting its $64^3$ cube to the whole field would leave the heart a
+    few voxels across. So prediction runs in two passes (`--roi auto`, the default):
+
+    1. **coarse**: the whole image on a $48^3$ cube (8.5 mm voxels at 400 mm), through a small 3D U-Net
+       (`heartkit.roi.Localiser`, trained on phantoms of every field of view by `heartkit localiser`),
+       which marks the heart; its probability-weighted centroid is the heart's centre
+       $\hat c = \sum_v p_v x_v / \sum_v p_v$ over the largest region with $p_v > 0.5$;
+    2. **fine**: the model reads a 220 mm cube around $\hat c$ (the middle of its training fields) at its
+       own resolution; an image no wider than 260 mm is read whole, as in training.
+
+    Below, one held-out phantom rendered over a 350 mm field with its heart off-centre, meshed both ways.
+    """),
+    code(r"""
+    from heartkit.frames import Cube, voxel_to_world
+    from heartkit.metrics.dice import dice
+    from heartkit.metrics.voxelize import mesh_to_labels
+    from heartkit.phantom import generate_subject
+    from heartkit.viz.slices import slice_figure
+
+    wide = generate_subject(8007, size=64 if FAST else 124, modality="ct", scanner=False, fov_mm=350)
+    heart = voxel_to_world(np.argwhere(wide.labels > 0).mean(0, keepdims=True), wide.affine)[0]
+
+    def wh_dice(pred):
+        m = pred.mesh(-1, "S")
+        F = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
+        lab = mesh_to_labels(np.asarray(m.points), F, np.asarray(m.point_data["RegionId"]), wide.labels.shape, wide.affine)
+        return dice(lab, wide.labels)["WH"], lab
+
+    whole = predictor.predict_array(wide.image, wide.affine, "ct", roi="full")
+    located = predictor.predict_array(wide.image, wide.affine, "ct", roi="auto")
+    info = located.extra["roi"]
+    d_whole, _ = wh_dice(whole)
+    d_located, lab_located = wh_dice(located)
+    print(f"field of view {np.ptp(voxel_to_world(np.array([[0, 0, 0], np.array(wide.labels.shape) - 1]), wide.affine), 0).round(0)} mm")
+    print(f"coarse pass: heart centre {np.round(info['heart']['center_mm'], 1)} mm, "
+          f"{np.linalg.norm(np.asarray(info['heart']['center_mm']) - heart):.1f} mm from the labelled heart's centroid, "
+          f"in {info['heart']['seconds']:.3f} s; the model read: {info['read']}")
+    print(f"whole-heart Dice: whole field {d_whole:.3f}, heart region {d_located:.3f}")
+    """),
+    code(r"""
+    c = Cube.from_dict(info["cube"])
+    half = c.extent / 2 + c.spacing / 2
+    b = np.asarray(info["heart"]["box_mm"]).reshape(2, 3)
+    fig = slice_figure(wide.image, lab_located, wide.affine, index=np.round(np.argwhere(wide.labels > 0).mean(0)),
+                       modality="ct", boxes=[(np.asarray(c.center) - half, np.asarray(c.center) + half, "tab:orange",
+                                              "fine pass: the cube read"), (b[0], b[1], "tab:cyan", "coarse pass: heart")],
+                       title="350 mm field: the heart found, then meshed")
+    plt.show()
     """),
     md(r"""
     ### Where next
