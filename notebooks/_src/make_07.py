@@ -578,7 +578,8 @@ cells = [
        **rim** all around (faces 2–4 rings outside, in 8 sectors around $n_0$: every sector's mean
        $n\cdot n_0$ below 0.65, since a cut end's wall is perpendicular to it); an **end** (at least 75 % of the
        points on rings of radius $1.35R$ and $1.7R$ just behind the patch are outside the structure: the vessel
-       is no wider than the disc); **background** beyond it (at least half the probes $h$ and $2h$ outside are
+       is no wider than the disc; half is enough when the rim is very sharp, below 0.35: a short vein next to its
+       neighbours); **background** beyond it (at least half the probes $h$ and $2h$ outside are
        label 0, so a valve plane or a contact with another structure is not a cap).
 
     It needs voxels under about a third of the smallest vessel radius: at 1.4 mm (`SIZE = 128`) it finds
