@@ -119,3 +119,19 @@ def test_coarse_volume_block_means_keep_positions():
     v = coarse_volume(noise, A, cube, cval=np.nan)
     block = np.prod(np.maximum(1, np.floor(cube.spacing / np.linalg.norm(A[:3, :3], axis=0))))
     assert block >= 50 and 0.3 / np.sqrt(block) < np.nanstd(v) < 1.1 / np.sqrt(block)
+
+
+def test_localiser_cli_trains_and_writes_a_loadable_file(tmp_path, capsys):
+    """``heartkit localiser`` end to end on a few phantoms (the shipped file used 240 and 1,500 steps)."""
+    from heartkit.cli import main
+    from heartkit.roi import load_localiser
+
+    out = tmp_path / "loc.pt"
+    assert main(["localiser", "--out", str(out), "--n", "10", "--max-steps", "3", "--seed", "910000"]) == 0
+    text = capsys.readouterr().out
+    assert "localiser: 3 steps" in text and "held out (1 phantoms)" in text
+    m, meta = load_localiser(out)
+    assert meta["trained"]["steps"] == 3 and meta["trained"]["n"] == 10 and meta["config"] == m.config()
+    assert main(["localiser", "--out", str(out), "--n", "10", "--max-steps", "1"]) == 2  # exists: refused
+    assert main(["localiser", "--out", str(tmp_path / "few.pt"), "--n", "3"]) == 2  # too few subjects
+    assert not (tmp_path / "few.pt").exists()

@@ -2,7 +2,7 @@
 
 Example (the committed ``pretrained/localiser.pt``)::
 
-    heartkit localiser --out pretrained/localiser.pt --n 240 --seed 900000 --minutes 8 --workers 2
+    heartkit localiser --out pretrained/localiser.pt --n 240 --seed 900000 --max-steps 1500 --minutes 25 --workers 2 --overwrite
 """
 
 from __future__ import annotations
