@@ -54,7 +54,7 @@ import numpy as np
 from .._log import get_logger
 from ..errors import InputError
 from ..frames import world_to_voxel
-from ..labels import STRUCTURES, normalize_labels
+from ..labels import STRUCTURES
 
 log = get_logger(__name__)
 
@@ -261,12 +261,9 @@ def find_caps(labels, affine, structures=VESSEL_STRUCTURES, rim_cos: float = 0.6
         "radius_mm"}`` (the form :func:`heartkit.template.caps.apply_caps` takes), in structure order.
         A searched structure with no flat end gets a WARNING naming it.
     """
-    lab = normalize_labels(labels)
-    if lab.ndim != 3:
-        raise InputError(f"labels: expected a 3D volume, got shape {lab.shape}")
-    A = np.asarray(affine, np.float64)
-    if A.shape != (4, 4):
-        raise InputError(f"affine: expected a 4x4 matrix, got shape {A.shape}")
+    from .build import label_volume
+
+    lab, A = label_volume(labels, affine)
     caps = []
     for r in structures:
         r = int(r)

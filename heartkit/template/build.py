@@ -185,6 +185,21 @@ def structure_surface(
     return V, F
 
 
+def label_volume(labels, affine) -> tuple[np.ndarray, np.ndarray]:
+    """A label volume and its affine, checked: ``(labels (I, J, K) uint8 heartkit 0..7, affine (4, 4) float64)``.
+
+    Raises:
+        InputError naming ``labels`` (unknown values, not 3D) or ``affine`` (not 4 x 4).
+    """
+    lab = normalize_labels(labels)
+    if lab.ndim != 3:
+        raise InputError(f"labels: expected a 3D volume, got shape {lab.shape}")
+    A = np.asarray(affine, np.float64)
+    if A.shape != (4, 4):
+        raise InputError(f"affine: expected a 4x4 matrix, got shape {A.shape}")
+    return lab, A
+
+
 def _targets(target_vertices, structures) -> dict:
     if isinstance(target_vertices, dict):
         t = {int(k): int(v) for k, v in target_vertices.items()}
@@ -259,12 +274,7 @@ def build_template(
 
     if variant not in VARIANTS:
         raise InputError(f"variant: expected one of {VARIANTS}, got {variant!r}")
-    lab = normalize_labels(labels)
-    if lab.ndim != 3:
-        raise InputError(f"labels: expected a 3D volume, got shape {lab.shape}")
-    A = np.asarray(affine, np.float64)
-    if A.shape != (4, 4):
-        raise InputError(f"affine: expected a 4x4 matrix, got shape {A.shape}")
+    lab, A = label_volume(labels, affine)
     present = set(int(v) for v in np.unique(lab)) - {0}
     if structures is None:
         structures = sorted(STRUCTURES)
