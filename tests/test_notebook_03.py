@@ -15,7 +15,8 @@ def test_notebook_03_runs():
     outs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
     text = "\n".join(o.get("text", "") for o in outs)
     pngs = [o for o in outs if "image/png" in o.get("data", {})]
-    # static pictures: the explorer, two comparison figures, the LV swap (+ the original's LV when ../shared exists)
+    # static pictures: the explorer, two comparison figures, the LV swap (the original release's LV template is
+    # interoperability, tested in tests/test_space_shared.py)
     assert len(pngs) >= 4
     line = next(ln for ln in text.splitlines() if ln.startswith("SUMMARY "))
     s = json.loads(line[len("SUMMARY "):])
@@ -41,5 +42,4 @@ def test_notebook_03_runs():
     # the template swap keeps linear precision and deforms the LV exactly like the whole heart's LV rows
     assert max(s["lv_swap"]["linear_precision"].values()) < 1e-9
     assert s["lv_swap"]["same_P_diff_mm"] < 1e-9
-    if s["original"]:
-        assert max(s["original"]["linear_precision"].values()) < 1e-9
+    assert "original" not in s  # no part of the notebook reads ../shared
