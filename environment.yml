@@ -29,7 +29,6 @@ dependencies:
       - trame-server==4.1.0
       - trame-vtk==2.11.17
       - trame-vuetify==3.3.0
-      - tetgen==0.8.4
       - pytest-timeout>=2.3
       - nbclient>=0.10
       - nbformat>=5.10

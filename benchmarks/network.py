@@ -23,7 +23,8 @@ import torch
 def benchmark_space(counts=(75, 600), seed=0):
     """A deformation space for timing: the default template if present, synthetic W."""
     from heartkit.errors import HeartkitError
-    from heartkit.nn.toy import fps, toy_template
+    from heartkit.geometry import farthest_points
+    from heartkit.nn.toy import toy_template
     from heartkit.space.container import DeformationSpace
 
     try:
@@ -31,13 +32,13 @@ def benchmark_space(counts=(75, 600), seed=0):
 
         t = default_template("wh")
         source = "templates/wh_template.vtp"
-    except (HeartkitError, ImportError):
+    except HeartkitError:
         t = toy_template(sphere_subdivisions=4, n_around=64, n_rings=48)
         source = "toy (templates/wh_template.vtp not found)"
     rng = np.random.default_rng(seed)
     handles, weights = {}, {}
     for c in counts:
-        h = fps(t.vertices, c)
+        h = farthest_points(t.vertices, c)
         W = rng.random((t.n_vertices, c))
         W /= W.sum(1, keepdims=True)
         W[h] = np.eye(c)

@@ -23,7 +23,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "localiser": ("heartkit.roi.cli", "train the heart localiser (the coarse pass of predict --roi auto)"),
     "predict": ("heartkit.prediction.cli", "predict whole-heart meshes for an image"),
     "evaluate": ("heartkit.metrics.cli", "compare predicted meshes with the ground truth"),
-    "demo": ("heartkit.demo", "the whole job: data, template, space, training, prediction, report"),
+    "cfd-template": ("heartkit.cfd.template_cli", "build a simulation template (lv, lh) from the whole-heart template"),
+    "cfd-mesh": ("heartkit.cfd.cli", "a 4D series to a simulation mesh with wall motion (svMultiPhysics layout)"),
+    "demo": ("heartkit.demo.cli", "the whole job: data, template, space, training, prediction, report"),
 }
 
 
@@ -35,12 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for name, (mod, help_) in COMMANDS.items():
-        try:
-            m = importlib.import_module(mod)
-        except ModuleNotFoundError as e:
-            if e.name and e.name.startswith("heartkit"):
-                continue  # subcommand not built yet
-            raise
+        m = importlib.import_module(mod)
         sp = sub.add_parser(name, help=help_, description=(m.__doc__ or help_).strip().splitlines()[0])
         m.configure(sp)
         sp.set_defaults(_run=m.run)

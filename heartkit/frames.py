@@ -72,7 +72,8 @@ def _points(p, name: str) -> np.ndarray:
     return p
 
 
-def _affine(affine, name: str = "affine") -> np.ndarray:
+def check_affine(affine, name: str = "affine") -> np.ndarray:
+    """A voxel -> world mm affine, checked: ``(4, 4)`` float64, finite, invertible (InputError naming ``name``)."""
     A = np.asarray(affine, dtype=np.float64)
     if A.shape != (4, 4):
         raise InputError(f"{name}: expected a 4x4 matrix, got shape {A.shape}")
@@ -91,7 +92,7 @@ def voxel_to_world(ijk, affine) -> np.ndarray:
         ``(n, 3)`` float64, world frame (mm, RAS).
     """
     p = _points(ijk, "ijk")
-    A = _affine(affine)
+    A = check_affine(affine)
     return p @ A[:3, :3].T + A[:3, 3]
 
 
@@ -105,7 +106,7 @@ def world_to_voxel(xyz, affine) -> np.ndarray:
         ``(n, 3)`` float64, voxel frame.
     """
     p = _points(xyz, "xyz")
-    A = _affine(affine)
+    A = check_affine(affine)
     return np.linalg.solve(A[:3, :3], (p - A[:3, 3]).T).T
 
 
@@ -232,7 +233,7 @@ def original01_cube(shape, affine) -> tuple[np.ndarray, float]:
     Returns:
         ``(center, side)``: ``(3,)`` world mm (RAS), and the side ``L`` in mm.
     """
-    A = _affine(affine)
+    A = check_affine(affine)
     n = np.asarray(tuple(int(v) for v in shape), np.float64)
     if n.shape != (3,) or n.min() < 1:
         raise InputError(f"shape: expected a 3D image shape, got {tuple(shape)}")
@@ -293,7 +294,7 @@ def reorient(arrays, affine, axcodes: str = "RAS") -> tuple[list, np.ndarray]:
     """
     import nibabel.orientations as no
 
-    A = _affine(affine)
+    A = check_affine(affine)
     tr = no.ornt_transform(no.io_orientation(A), no.axcodes2ornt(tuple(axcodes)))
     shape = np.asarray(arrays[0]).shape
     out = [np.ascontiguousarray(no.apply_orientation(np.asarray(a), tr)) for a in arrays]

@@ -20,6 +20,10 @@ LONG_NAMES: dict[int, str] = {
     6: "aorta",
     7: "pulmonary artery",
 }
+#: the two anatomy variants: "wh" (LA with pulmonary-vein stubs, RA with venae cavae) and "mmwhs" (the seven
+#: MMWHS structures without them); the phantom draws them, the default templates and spaces exist for both
+VARIANTS = ("wh", "mmwhs")
+
 #: raw MMWHS label values -> heartkit labels (421 also occurs and means LA)
 MMWHS_RAW: dict[int, int] = {205: 1, 420: 2, 421: 2, 500: 3, 550: 4, 600: 5, 820: 6, 850: 7}
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-import test_training_helpers as T
+import _training_helpers as T
 
 COUNTS = (12, 40)
 HANDLES = [12, 12, 40]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import test_data_helpers as H
+import _data_helpers as H
 from heartkit.data import AugmentConfig, CaseDataset, augmentation_rng, sample_augmentation
 from heartkit.errors import InputError
 

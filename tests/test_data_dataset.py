@@ -7,7 +7,7 @@ import gzip
 import numpy as np
 import pytest
 
-import test_data_helpers as H
+import _data_helpers as H
 from heartkit.data import CaseDataset, collate, find_cases, normalize_intensity
 from heartkit.data.preprocess import CT_WINDOW
 from heartkit.errors import FileFormatError, MismatchError, MissingFileError

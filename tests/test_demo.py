@@ -8,6 +8,7 @@ predicted meshes in world mm beside the truth.
 from __future__ import annotations
 
 import json
+import math
 import re
 
 import numpy as np
@@ -39,10 +40,11 @@ def test_demo_fast(tmp_path, capsys):
             d = m[key][kind]
             assert set(NAMES + ["WH"]) <= set(d), (key, kind, d)
             for name in NAMES + ["WH"]:
-                assert d[name] is not None and 0.0 <= d[name] <= 1.0, (key, kind, name, d[name])
+                assert d[name] is not None and math.isfinite(d[name]), (key, kind, name, d[name])
         # the template starts on the heart: even a barely trained model overlaps the whole heart
         assert m[key]["dice_s"]["WH"] > 0.3, m[key]["dice_s"]
-    assert 0.0 <= m["self_intersection_pct"] <= 100.0
+    # the template starts free of self-intersections; a few steps cannot fold much of it
+    assert m["self_intersection_pct"] < 5.0, m["self_intersection_pct"]
     assert m["train_steps"] >= 1
     assert 0 < m["train_seconds"] < m["demo_seconds"]
     assert 0 < m["inference_seconds_per_volume"] < m["demo_seconds"]
@@ -88,4 +90,4 @@ def test_demo_fast(tmp_path, capsys):
         assert (export / f).is_file(), f
     em = json.loads((export / "metrics.json").read_text())
     assert em["ct"] == m["ct"] and len(em["data_synthetic"]) == 12
-    assert all(0.0 <= v <= 1.0 for v in em["data_synthetic"].values())
+    assert all(v > 0.3 for v in em["data_synthetic"].values()), em["data_synthetic"]  # the template starts on the heart

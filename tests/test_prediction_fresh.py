@@ -164,7 +164,9 @@ def test_readme_commands_then_find_the_space_in_the_cache(first_run, cache, tmp_
     motion = json.loads((cwd / "eval4d" / "motion_summary.json").read_text())
     assert {r["series"] for r in motion["series"]} == {"case_000"}  # one series (its S and V meshes)
     for r in motion["series"]:
-        assert len(r["volumes_ml"]["pred"]["LV"]) == n and 0.0 <= r["ef"]["LV"]["abs_error_pts"] < 100.0, r
+        ef = r["ef"]["LV"]
+        assert len(r["volumes_ml"]["pred"]["LV"]) == n and ef["truth"] > ef["pred"] > 0.1, r  # it contracts, too little
+        assert ef["abs_error_pts"] == pytest.approx(100 * abs(ef["pred"] - ef["truth"])), r
     assert list((cwd / "eval4d").glob("motion_*.png")) and (cwd / "eval4d" / "motion_volumes.csv").exists()
 
 
@@ -181,7 +183,7 @@ def test_space_file_hash_matches_the_loaded_space(first_run, cache):
 def stand_in_build(first_run, cache, tmp_path, monkeypatch):
     """An EMPTY cache for this process; ``default_space`` (the slow build) answers with the module's cached space."""
     from heartkit.space import DeformationSpace
-    from heartkit.template import defaults
+    from heartkit.space import defaults
 
     (cached,) = cache.rglob("*.npz")
     built = DeformationSpace.load(cached)

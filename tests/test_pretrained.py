@@ -19,7 +19,7 @@ def predictor():
     if not (PRE / "model.pt").exists():
         pytest.skip("pretrained/model.pt is not committed")
     from heartkit.prediction import Predictor
-    from heartkit.template.defaults import default_space
+    from heartkit.space import default_space
 
     return Predictor.from_checkpoint(PRE / "model.pt", space=default_space("wh"))
 

@@ -135,3 +135,29 @@ def test_localiser_cli_trains_and_writes_a_loadable_file(tmp_path, capsys):
     assert main(["localiser", "--out", str(out), "--n", "10", "--max-steps", "1"]) == 2  # exists: refused
     assert main(["localiser", "--out", str(tmp_path / "few.pt"), "--n", "3"]) == 2  # too few subjects
     assert not (tmp_path / "few.pt").exists()
+
+
+def test_fused_localiser_gives_the_same_output():
+    """load_localiser folds the BatchNorms into the convolutions: same logits to float rounding, fewer passes."""
+    import torch
+
+    from heartkit.roi.net import Localiser
+
+    torch.manual_seed(0)
+    m = Localiser(widths=(4, 4, 8, 8), size=16)
+    for mod in m.modules():  # non-trivial running statistics, as after training
+        if isinstance(mod, torch.nn.BatchNorm3d):
+            mod.running_mean.uniform_(-0.5, 0.5)
+            mod.running_var.uniform_(0.5, 2.0)
+            mod.weight.data.uniform_(0.5, 1.5)
+            mod.bias.data.uniform_(-0.2, 0.2)
+    m.eval()
+    x = torch.randn(2, 1, 16, 16, 16)
+    with torch.no_grad():
+        ref = m(x)
+        fused = m.fuse()
+        out = fused(x)
+    assert not any(isinstance(mod, torch.nn.BatchNorm3d) for mod in fused.modules())
+    assert float((out - ref).abs().max()) <= 1e-5 * float(ref.abs().max()) + 1e-6
+    with pytest.raises(RuntimeError, match="eval"):
+        Localiser(widths=(4, 4, 8, 8), size=16).fuse()

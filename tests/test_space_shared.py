@@ -28,7 +28,8 @@ def test_wh_template_space_properties(wh):
 
 
 def test_swap_onto_lv_template(wh, shared_templates):
-    from heartkit.space import read_any_template, swap_template
+    from heartkit.space import swap_template
+    from heartkit.template import read_any_template
 
     _, sp = wh
     lv = read_any_template(shared_templates / "lv_template.vtp")

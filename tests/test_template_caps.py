@@ -46,9 +46,9 @@ def test_caps_on_flat_tube_ends_are_planar_and_point_out(tube):
         assert np.linalg.norm(cen[1:] - np.asarray(spec["center"])[1:]) < SP
         assert abs(cen[0] - spec["center"][0]) < 1.5 * SP
     # cap area ~ the disc of the tube end (the cap also takes the rounded rim up to 60 degrees)
-    from heartkit.template.caps import _face_normals
+    from heartkit.geometry import face_normals
 
-    _, area = _face_normals(W, t.faces)
+    _, area = face_normals(W, t.faces)
     disc = np.pi * radius_mm**2
     for k in (1, 2):
         assert 0.7 * disc < area[t.cap_id == k].sum() < 1.6 * disc
@@ -56,9 +56,9 @@ def test_caps_on_flat_tube_ends_are_planar_and_point_out(tube):
 
 def test_wall_rings_are_adjacent_and_on_the_tube_side(tube):
     lab, A, caps, t = tube
-    from heartkit.template.caps import _face_normals
+    from heartkit.geometry import face_normals
 
-    N_, _ = _face_normals(t.vertices, t.faces)
+    N_, _ = face_normals(t.vertices, t.faces)
     for k in (1, 2):
         cap = t.cap_id == k
         wall = t.wall_id == k

@@ -85,7 +85,7 @@ def test_readme_command_rebuilds_the_committed_template():
 def test_default_space_is_built_once_and_cached(tmp_path):
     import time
 
-    from heartkit.template import default_space
+    from heartkit.space import default_space
 
     sp = default_space("mmwhs", counts=(75,), cache_dir=tmp_path)
     t = sp.template

@@ -11,11 +11,10 @@ import pytest
 import torch
 import yaml
 
-import test_training_helpers as T
+import _training_helpers as T
 
 
 @pytest.mark.skipif(not torch.distributed.is_available(), reason="torch.distributed not built")
-@pytest.mark.skipif(T.loss_fn_or_none() is not None, reason="needs heartkit.losses")
 def test_two_processes_stay_in_sync(tmp_path):
     tr, va, sp = T.tiny_setup(tmp_path, n_train=4, n_val=1)
     cfg = T.tiny_config(tr, va, sp, epochs=2, num_threads=2, max_minutes=0.5)

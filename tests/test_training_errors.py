@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-import test_training_helpers as T
+import _training_helpers as T
 from heartkit.errors import FileFormatError, InputError, MismatchError, MissingFileError
 from heartkit.training import load_config, read_checkpoint, resolve_config, train
 from heartkit.training.checkpoint import load_training_checkpoint
@@ -16,7 +16,7 @@ def finished(tmp_path_factory):
     root = tmp_path_factory.mktemp("err")
     tr, va, sp = T.tiny_setup(root, n_train=1, n_val=0)
     cfg = T.tiny_config(tr, None, sp, epochs=1, max_steps=1)
-    train(cfg, root / "run", loss_fn=T.loss_fn_or_none())
+    train(cfg, root / "run")
     return cfg, root
 
 
@@ -29,7 +29,7 @@ def test_corrupt_and_truncated_checkpoints(finished, tmp_path):
         (run / f).write_bytes((root / "run" / f).read_bytes())
     (run / "last.pt").write_bytes(raw[: len(raw) // 2])
     with pytest.raises(FileFormatError, match=r"run/last\.pt.*truncated or corrupt"):
-        train(cfg, run, resume=True, loss_fn=T.loss_fn_or_none())
+        train(cfg, run, resume=True)
     (run / "last.pt").write_bytes(b"\x00garbage" * 100)
     with pytest.raises(FileFormatError, match=r"last\.pt"):
         read_checkpoint(run / "last.pt")
@@ -51,7 +51,7 @@ def test_checkpoint_for_another_space(finished, tmp_path):
     T.tiny_space(other, counts=(10, 10, 20))
     cfg2 = dict(cfg, space=str(other), model=dict(cfg["model"], handle_counts=[10, 10, 20]))
     with pytest.raises(MismatchError, match=r"run/last\.pt: made for deformation space"):
-        train(cfg2, root / "run", resume=True, loss_fn=T.loss_fn_or_none())
+        train(cfg2, root / "run", resume=True)
     from heartkit.nn import load_checkpoint
     from heartkit.space import DeformationSpace
 
@@ -71,5 +71,5 @@ def test_bad_configs(finished, tmp_path):
     with pytest.raises(FileFormatError, match="bad.yaml"):
         load_config(tmp_path / "bad.yaml")
     with pytest.raises(MissingFileError, match="nowhere"):
-        train(dict(cfg, data=dict(cfg["data"], train=str(tmp_path / "nowhere"))), tmp_path / "r", loss_fn=T.loss_fn_or_none())
+        train(dict(cfg, data=dict(cfg["data"], train=str(tmp_path / "nowhere"))), tmp_path / "r")
     assert not (tmp_path / "r").exists()  # nothing written

@@ -10,7 +10,7 @@ import pytest
 import torch
 import yaml
 
-import test_training_helpers as T
+import _training_helpers as T
 from heartkit.errors import FileFormatError, InputError, MismatchError, MissingFileError
 from heartkit.training import train
 
@@ -21,7 +21,7 @@ def source(tmp_path_factory):
     root = tmp_path_factory.mktemp("init")
     tr, va, sp = T.tiny_setup(root, n_train=2, n_val=1)
     cfg = T.tiny_config(tr, va, sp, epochs=1)
-    s = train(cfg, root / "src", loss_fn=T.loss_fn_or_none())
+    s = train(cfg, root / "src")
     return {"root": root, "tr": tr, "va": va, "sp": sp, "cfg": cfg, "summary": s}
 
 
@@ -69,7 +69,7 @@ def test_flat_layout_cases_and_truth_from_labels(flat, tmp_path):
 
 def _capturing_model(store: dict):
     """A model_fn that records the weights the first forward pass sees (before any optimiser step)."""
-    from heartkit.training.trainer import _default_model
+    from heartkit.training.build import _default_model
 
     def fn(model_cfg, space, device):
         m = _default_model(model_cfg, space, device)
@@ -99,7 +99,7 @@ def test_init_loads_weights_fresh_optimizer(source, tmp_path, kind):
     cfg["optim"]["lr"] = 2e-3
     store: dict = {}
     out = tmp_path / "ft"
-    s = train(cfg, out, init=ckpt, model_fn=_capturing_model(store), loss_fn=T.loss_fn_or_none())
+    s = train(cfg, out, init=ckpt, model_fn=_capturing_model(store))
     # the first step starts from the checkpoint's weights, which are not what a fresh run would start from
     assert set(store["first"]) == set(want)
     assert all(torch.equal(store["first"][k], want[k]) for k in want)
@@ -117,7 +117,7 @@ def test_init_loads_weights_fresh_optimizer(source, tmp_path, kind):
     saved = yaml.safe_load((out / "config.yaml").read_text())
     assert saved["train"]["init"] == str(ckpt.resolve()) == s["init"]
     # resuming the fine-tune continues from its own last.pt, and the config keeps recording where it started
-    s2 = train(dict(cfg, train=dict(cfg["train"], max_steps=2, epochs=2)), out, resume=True, loss_fn=T.loss_fn_or_none())
+    s2 = train(dict(cfg, train=dict(cfg["train"], max_steps=2, epochs=2)), out, resume=True)
     assert s2["steps"] == 2
     assert yaml.safe_load((out / "config.yaml").read_text())["train"]["init"] == str(ckpt.resolve())
 
@@ -155,7 +155,7 @@ def test_bad_init_is_refused_before_any_write(source, tmp_path, capsys):
 
     def refused(exc, pattern, ckpt):
         with pytest.raises(exc, match=pattern) as e:
-            train(cfg, out, init=ckpt, loss_fn=T.loss_fn_or_none())
+            train(cfg, out, init=ckpt)
         assert "\n" not in str(e.value)
         assert not out.exists()
         return str(e.value)
@@ -188,5 +188,5 @@ def test_bad_init_is_refused_before_any_write(source, tmp_path, capsys):
     # the config key alone is checked the same way
     cfg2 = dict(cfg, train=dict(cfg["train"], init=str(tmp_path / "arch.pt")))
     with pytest.raises(MismatchError, match=r"arch\.pt: another architecture"):
-        train(cfg2, out, loss_fn=T.loss_fn_or_none())
+        train(cfg2, out)
     assert not out.exists()

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 
-import test_training_helpers as T
+import _training_helpers as T
 from heartkit.training import train
 
 ATOL = 1e-6
@@ -29,7 +29,7 @@ def reference(tmp_path_factory):
     root = tmp_path_factory.mktemp("resume")
     tr, va, sp = T.tiny_setup(root, n_train=3, n_val=1)
     cfg = T.tiny_config(tr, va, sp, epochs=2, checkpoint_every=1)
-    summary = train(cfg, root / "ref", loss_fn=T.loss_fn_or_none())
+    summary = train(cfg, root / "ref")
     return cfg, root, summary
 
 
@@ -56,30 +56,30 @@ def _compare(run_a: Path, run_b: Path) -> float:
 
 def test_resume_after_stop_hook(reference, tmp_path):
     cfg, root, ref = reference
-    part = train(cfg, tmp_path / "r", loss_fn=T.loss_fn_or_none(), stop_after_steps=4)  # mid epoch 2
+    part = train(cfg, tmp_path / "r", stop_after_steps=4)  # mid epoch 2
     assert part["interrupted"] and part["steps"] == 4 and not (tmp_path / "r" / "summary.json").exists()
-    done = train(cfg, tmp_path / "r", resume=True, loss_fn=T.loss_fn_or_none())
+    done = train(cfg, tmp_path / "r", resume=True)
     assert done["steps"] == ref["steps"] == 6 and done["epochs"] == 2
     worst = _compare(root / "ref", tmp_path / "r")
     assert done["param_fingerprint"] == ref["param_fingerprint"], f"not bitwise equal (max diff {worst})"
     # resuming a finished run changes nothing
-    again = train(cfg, tmp_path / "r", resume=True, loss_fn=T.loss_fn_or_none())
+    again = train(cfg, tmp_path / "r", resume=True)
     assert again["steps"] == 6 and again["param_fingerprint"] == ref["param_fingerprint"]
 
 
 SCRIPT = textwrap.dedent('''
     import json, sys, time
     sys.path.insert(0, {tests!r})
-    import test_training_helpers as T
+    import _training_helpers as T
     import heartkit.training.trainer as tr
 
-    _step = tr._Run._step
+    _step = tr.TrainingRun._step
     def slow_step(self, batch):  # leaves time to kill the process between checkpoints
         time.sleep(0.4)
         return _step(self, batch)
-    tr._Run._step = slow_step
+    tr.TrainingRun._step = slow_step
     cfg = json.loads(open({cfg!r}).read())
-    tr.train(cfg, {out!r}, loss_fn=T.loss_fn_or_none())
+    tr.train(cfg, {out!r})
 ''')
 
 
@@ -114,7 +114,7 @@ def test_resume_after_sigkill(reference, tmp_path):
     assert proc.returncode == -signal.SIGKILL
     killed_at = _step_of(out / "last.pt")
     assert 2 <= killed_at < ref["steps"] and not (out / "summary.json").exists()
-    done = train(cfg, out, resume=True, loss_fn=T.loss_fn_or_none())
+    done = train(cfg, out, resume=True)
     assert done["steps"] == ref["steps"]
     worst = _compare(root / "ref", out)
     assert done["param_fingerprint"] == ref["param_fingerprint"], f"not bitwise equal (max diff {worst})"

@@ -9,7 +9,7 @@ import pytest
 import torch
 import yaml
 
-import test_training_helpers as T
+import _training_helpers as T
 from heartkit.errors import OutputExistsError
 from heartkit.training import resolve_config, train
 
@@ -25,7 +25,7 @@ def test_run_folder_and_falling_loss(setup, tmp_path):
     cfg["augment"]["enabled"] = False
     cfg["model"]["dropout"] = 0.0
     cfg["optim"]["lr"] = 3e-3
-    s = train(cfg, tmp_path / "r", loss_fn=T.loss_fn_or_none())
+    s = train(cfg, tmp_path / "r")
     run = tmp_path / "r"
     for f in ("config.yaml", "log.csv", "loss_curve.png", "last.pt", "best.pt", "summary.json"):
         assert (run / f).is_file(), f
@@ -37,7 +37,7 @@ def test_run_folder_and_falling_loss(setup, tmp_path):
         assert col in rows[0], col
     losses = [float(r["train_loss"]) for r in rows]
     assert losses[-1] < losses[0], losses  # the same two cases, no augmentation: the loss falls
-    assert 0.0 <= float(rows[-1]["val_dice_wh"]) <= 1.0
+    assert float(rows[-1]["val_dice_wh"]) > 0.3, rows[-1]  # S starts as the template, on the heart
     # the saved config is complete and resolves to itself
     saved = yaml.safe_load((run / "config.yaml").read_text())
     assert saved == resolve_config(saved)
@@ -51,14 +51,14 @@ def test_run_folder_and_falling_loss(setup, tmp_path):
     sd = torch.load(run / "last.pt", weights_only=True)["state_dict"]
     assert all(torch.equal(v, sd[k]) for k, v in m.state_dict().items())
     with pytest.raises(OutputExistsError, match="--resume"):
-        train(cfg, run, loss_fn=T.loss_fn_or_none())
+        train(cfg, run)
 
 
 def test_lr_halves_on_plateau_and_early_stopping(setup, tmp_path):
     tr, va, sp = setup
     cfg = T.tiny_config(tr, None, sp, epochs=6, early_stopping=2, monitor="train_loss")
     cfg["scheduler"] = {"patience": 0, "threshold": 10.0, "factor": 0.5}  # no epoch ever counts as better
-    s = train(cfg, tmp_path / "r", loss_fn=T.loss_fn_or_none())
+    s = train(cfg, tmp_path / "r")
     rows = list(csv.DictReader(open(tmp_path / "r" / "log.csv")))
     # torch counts even the first epoch as bad here (inf * (1 - 10) is -inf): halved after every epoch
     assert [float(r["lr"]) for r in rows] == pytest.approx([1e-3, 5e-4, 2.5e-4])
@@ -81,7 +81,6 @@ def _cli(argv):
         return 2
 
 
-@pytest.mark.skipif(T.loss_fn_or_none() is not None, reason="needs heartkit.losses")
 def test_cli_train(setup, tmp_path, capsys):
     tr, va, sp = setup
     cfg = T.tiny_config(tr, va, sp, epochs=1)
@@ -112,7 +111,7 @@ def test_best_checkpoint_follows_val_dice(setup, tmp_path):
     tr, va, sp = setup
     cfg = T.tiny_config(tr, va, sp, epochs=3, monitor="val_dice")
     cfg["optim"]["lr"] = 3e-3
-    s = train(cfg, tmp_path / "r", loss_fn=T.loss_fn_or_none())
+    s = train(cfg, tmp_path / "r")
     rows = list(csv.DictReader(open(tmp_path / "r" / "log.csv")))
     dice = [float(r["val_dice_wh"]) for r in rows]
     assert s["best_value"] == pytest.approx(max(dice))

@@ -8,7 +8,7 @@ import math
 import pytest
 import torch
 
-import test_training_helpers as T
+import _training_helpers as T
 from heartkit.errors import InputError
 from heartkit.training import load_config, resolve_config, train
 from heartkit.training.schedule import BudgetCosine, make_scheduler
@@ -75,7 +75,7 @@ def test_trainer_decays_over_max_steps(setup, tmp_path):
     cfg = T.tiny_config(tr, None, sp, epochs=5, max_steps=4, monitor="train_loss")
     cfg["optim"]["lr"] = 2e-3
     cfg["scheduler"] = {"kind": "cosine", "min_lr": 1e-5, "warmup_steps": 0}
-    s = train(cfg, tmp_path / "r", loss_fn=T.loss_fn_or_none())
+    s = train(cfg, tmp_path / "r")
     rows = list(csv.DictReader(open(tmp_path / "r" / "log.csv")))
     assert s["steps"] == 4 and [int(r["step"]) for r in rows] == [2, 4]
     # the logged rate is the one of each epoch's last step (steps 1 and 3 done before it)
@@ -91,5 +91,5 @@ def test_channels_last_changes_speed_not_results(setup, tmp_path):
         cfg = T.tiny_config(tr, None, sp, epochs=1, max_steps=2, monitor="train_loss", channels_last=cl)
         cfg["augment"]["enabled"] = False
         cfg["model"]["dropout"] = 0.0
-        out[cl] = train(cfg, tmp_path / f"r{cl}", loss_fn=T.loss_fn_or_none())["final"]["train_loss"]
+        out[cl] = train(cfg, tmp_path / f"r{cl}")["final"]["train_loss"]
     assert out[True] == pytest.approx(out[False], rel=1e-4)

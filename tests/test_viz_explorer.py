@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from heartkit.geometry import farthest_points
 from heartkit.errors import InputError, MismatchError
 from heartkit.frames import Cube
 from heartkit.space import DeformationSpace
@@ -24,24 +25,14 @@ def _ellipsoid_template() -> Template:
     return Template(V, F, reg, reg[F[:, 0]], z, z, Cube((0.0, 0.0, 0.0), 200.0, 64), [], "ellipsoid")
 
 
-def _fps(V, c):
-    idx, d = [0], np.linalg.norm(V - V[0], axis=1)
-    for _ in range(c - 1):
-        i = int(np.argmax(d))
-        idx.append(i)
-        d = np.minimum(d, np.linalg.norm(V - V[i], axis=1))
-    return np.array(idx)
-
-
 def _space(t: Template, counts=(12, 40), k=2) -> DeformationSpace:
     """Biharmonic W on a TetGen mesh of the ellipsoid (surface vertices kept first, handles = vertex ids)."""
-    import tetgen
-
     from heartkit import biharmonic_coordinates
+    from heartkit.space.tets import tetrahedralize
 
-    TV, TT = tetgen.TetGen(t.vertices, t.faces).tetrahedralize(switches="pq1.4a0.002YQ")[:2]
+    TV, TT = tetrahedralize(t.vertices, t.faces, max_volume=0.002, quality=1.4)
     assert np.allclose(TV[: t.n_vertices], t.vertices)
-    H = {c: _fps(t.vertices, c) for c in counts}
+    H = {c: farthest_points(t.vertices, c) for c in counts}
     W = {c: biharmonic_coordinates(TV, TT, H[c], k=k)[: t.n_vertices] for c in counts}
     return DeformationSpace(t, H, W, k, TV, TT)
 

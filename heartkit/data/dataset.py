@@ -310,8 +310,8 @@ class CaseDataset(torch.utils.data.Dataset):
         """Sample ``i`` (augmented when configured, with the generator of ``(seed, epoch, i)``).
 
         Returns the sample dict (grid frame of ``cube``):
-        ``image`` ``[1, S, S, S]`` float32, ``occupancy`` ``[1, S, S, S]`` float32 (0/1 heart),
-        ``labels`` ``[S, S, S]`` uint8, ``gt_points`` ``[m, 3]`` float32 grid, ``gt_normals``
+        ``image`` ``[1, N, N, N]`` float32, ``occupancy`` ``[1, N, N, N]`` float32 (0/1 heart),
+        ``labels`` ``[N, N, N]`` uint8, ``gt_points`` ``[m, 3]`` float32 grid, ``gt_normals``
         ``[m, 3]`` float32 unit, ``gt_region`` ``[m]`` int64, ``cube`` (``Cube.to_dict()``, the
         map back to world mm; after a spatial augmentation it is the un-augmented cube),
         ``case`` str, ``modality`` str, ``augmented`` bool.
@@ -323,23 +323,23 @@ class CaseDataset(torch.utils.data.Dataset):
             return dict(self._plain[i])
         rec = self.record(i)
         cube = self.cube(i)
-        S = self.size
+        N = self.size
         if self._grid is None:
-            self._grid = cube_grid_points(S)
+            self._grid = cube_grid_points(N)
         aug = sample_augmentation(self.augment, augmentation_rng(self.seed, self.epoch, i)) if self.augment else None
-        src = aug.backward_grid(S) if aug is not None and aug.spatial else self._grid
+        src = aug.backward_grid(N) if aug is not None and aug.spatial else self._grid
         vox = grid_to_voxel_coords(src, cube, rec["affine"])
-        image = sample_at(rec["image"], vox, order=1, cval=BACKGROUND).reshape(S, S, S)
+        image = sample_at(rec["image"], vox, order=1, cval=BACKGROUND).reshape(N, N, N)
         if rec["labels"] is not None:
-            labels = sample_at(rec["labels"], vox, order=0, cval=0, dtype=np.uint8).reshape(S, S, S)
+            labels = sample_at(rec["labels"], vox, order=0, cval=0, dtype=np.uint8).reshape(N, N, N)
         else:
-            labels = np.zeros((S, S, S), np.uint8)
+            labels = np.zeros((N, N, N), np.uint8)
         pts = points_to_grid(rec["points"], cube) if len(rec["points"]) else np.zeros((0, 3), np.float32)
         nrm = np.asarray(rec["normals"], np.float32)
         if aug is not None:
             inside = aug.box_mask(self._grid)
             if inside is not None:
-                inside = inside.reshape(S, S, S)
+                inside = inside.reshape(N, N, N)
                 image[~inside] = BACKGROUND
                 labels[~inside] = 0
             image = image * np.float32(aug.scale) + np.float32(aug.shift)
@@ -367,8 +367,8 @@ _STACK = ("image", "occupancy", "labels")
 
 
 def collate(samples: list[dict]) -> dict:
-    """Batch samples: volumes stacked (``image``/``occupancy`` ``[B, 1, S, S, S]``, ``labels``
-    ``[B, S, S, S]``), per-case point sets, cubes, names and modalities as lists."""
+    """Batch samples: volumes stacked (``image``/``occupancy`` ``[B, 1, N, N, N]``, ``labels``
+    ``[B, N, N, N]``), per-case point sets, cubes, names and modalities as lists."""
     if not samples:
         raise InputError("samples: cannot collate an empty list")
     batch = {}

@@ -104,9 +104,9 @@ def grid_to_voxel_coords(grid_points, cube: Cube, affine) -> np.ndarray:
     Returns:
         ``(3, n)`` float64 voxel coordinates (the layout ``map_coordinates`` takes).
     """
-    from ..frames import _affine
+    from ..frames import check_affine
 
-    A = _affine(affine)
+    A = check_affine(affine)
     Ainv = np.linalg.inv(A[:3, :3])
     M = Ainv * (cube.extent / 2.0)  # grid -> voxel linear part
     t = Ainv @ (np.asarray(cube.center) - A[:3, 3])
@@ -141,16 +141,16 @@ def sample_volume(volume, affine, cube: Cube, grid_points=None, order: int = 1, 
         cval: value outside the volume.
         dtype: output dtype (default: float32 for ``order > 0``, ``volume``'s dtype for 0).
     Returns:
-        ``[S, S, S]`` array on the cube (``S = cube.size``), indexed ``[i, j, k]``.
+        ``[N, N, N]`` array on the cube (``N = cube.size``), indexed ``[i, j, k]``.
     """
     vol = np.asarray(volume)
     if vol.ndim != 3:
         raise InputError(f"volume: expected a 3D array, got shape {vol.shape}")
-    S = cube.size
-    g = cube_grid_points(S) if grid_points is None else np.asarray(grid_points, dtype=np.float64)
-    if g.shape != (S**3, 3):
-        raise InputError(f"grid_points: expected ({S**3}, 3) for a {S}^3 cube, got {g.shape}")
-    return sample_at(vol, grid_to_voxel_coords(g, cube, affine), order, cval, dtype).reshape(S, S, S)
+    N = cube.size
+    g = cube_grid_points(N) if grid_points is None else np.asarray(grid_points, dtype=np.float64)
+    if g.shape != (N**3, 3):
+        raise InputError(f"grid_points: expected ({N**3}, 3) for a {N}^3 cube, got {g.shape}")
+    return sample_at(vol, grid_to_voxel_coords(g, cube, affine), order, cval, dtype).reshape(N, N, N)
 
 
 def cube_for_box(lo, hi, size: int) -> Cube:

@@ -8,6 +8,7 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import FileFormatError
+from ..geometry import polydata_faces, region_ids
 
 log = get_logger(__name__)
 
@@ -33,15 +34,10 @@ def read_truth(path):
     fd = mesh.field_data
     if "heartkit_frame" in fd and str(fd["heartkit_frame"][0]) != "world":
         raise FileFormatError(f"{path}: ground truth must be in the world frame, file says {fd['heartkit_frame'][0]!r}")
-    if "RegionId" in mesh.point_data:
-        region = np.rint(np.asarray(mesh.point_data["RegionId"])).astype(np.int64)
-    elif "RegionId" in mesh.cell_data:
-        fr = np.rint(np.asarray(mesh.cell_data["RegionId"])).astype(np.int64)
-        faces = np.asarray(mesh.faces).reshape(-1, 4)[:, 1:]
-        region = np.zeros(mesh.n_points, np.int64)
-        region[faces.ravel()] = np.repeat(fr, 3)
-    else:
+    ids = region_ids(mesh, polydata_faces(mesh.triangulate() if not mesh.is_all_triangles else mesh))
+    if ids is None:
         raise FileFormatError(f"{path}: no RegionId array (point or cell)")
+    region = ids[0].astype(np.int64)
     if "Normals" in mesh.point_data:
         normals = np.asarray(mesh.point_data["Normals"], dtype=np.float64)
     else:
@@ -59,7 +55,7 @@ def read_truth(path):
 def truth_from_labels(labels, affine, name: str = "labels"):
     """Surfaces of every structure of a label map, made as the phantom makes its ``truth.vtp``.
 
-    Uses :func:`heartkit.phantom.surfaces.label_surfaces` (marching cubes per
+    Uses :func:`heartkit.geometry.label_surfaces.label_surfaces` (marching cubes per
     structure + windowed-sinc smoothing, outward normals), so ground truth taken
     from labels matches the phantom's files.
 
@@ -74,7 +70,7 @@ def truth_from_labels(labels, affine, name: str = "labels"):
         FileFormatError naming ``name`` when the map holds no structure.
     """
     from ..errors import InputError
-    from ..phantom.surfaces import label_surfaces
+    from ..geometry.label_surfaces import label_surfaces
 
     try:
         mesh = label_surfaces(np.asarray(labels), affine)

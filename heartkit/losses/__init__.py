@@ -1,4 +1,7 @@
-"""The losses (Kong & Shadden 2022), one term per module; :func:`total_loss` puts them together."""
+"""The losses (Kong & Shadden 2022), one term per module; :func:`total_loss` puts them together.
+
+The method: docs/method.md §5.
+"""
 
 from .caps import cap_coplanarity, cap_orthogonality
 from .combine import geometric_combination

@@ -1,4 +1,7 @@
-"""Cap losses: flat caps (coplanarity) and walls at right angles to them (orthogonality)."""
+"""Cap losses: flat caps (coplanarity) and walls at right angles to them (orthogonality).
+
+The method: docs/method.md §5.4 (coplanarity) and §5.5 (orthogonality).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""The original's geometric combination of point and normal losses per structure."""
+"""The original's geometric combination of point and normal losses per structure.
+
+The method: docs/method.md §5.2.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""S-V consistency: keep the per-vertex prediction S close to the handle-space mesh V = W S[handles]."""
+"""S-V consistency: keep the per-vertex prediction S close to the handle-space mesh V = W S[handles].
+
+The method: docs/method.md §5.6.
+"""
 
 from __future__ import annotations
 

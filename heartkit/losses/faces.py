@@ -1,4 +1,7 @@
-"""Per-face geometry of predicted meshes: centroids and unit normals."""
+"""Per-face geometry of predicted meshes: centroids and unit normals.
+
+The method: docs/method.md §5 (face centroids and normals).
+"""
 
 from __future__ import annotations
 

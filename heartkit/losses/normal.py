@@ -1,4 +1,7 @@
-"""Normal loss: predicted face normals against the normals of the nearest ground-truth points, both ways."""
+"""Normal loss: predicted face normals against the normals of the nearest ground-truth points, both ways.
+
+The method: docs/method.md §5.2.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""Point loss: squared distances between predicted face centroids and ground-truth points, both ways."""
+"""Point loss: squared distances between predicted face centroids and ground-truth points, both ways.
+
+The method: docs/method.md §5.1 (point loss) and §5.7 (the bounding-box mask).
+"""
 
 from __future__ import annotations
 

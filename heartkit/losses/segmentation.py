@@ -1,4 +1,7 @@
-"""Segmentation loss of the auxiliary head: BCE + (1 - soft Dice) on heart occupancy, deep supervision."""
+"""Segmentation loss of the auxiliary head: BCE + (1 - soft Dice) on heart occupancy, deep supervision.
+
+The method: docs/method.md §5.8.
+"""
 
 from __future__ import annotations
 
@@ -23,7 +26,7 @@ def segmentation_loss(logits, occupancy: torch.Tensor, level_weights=(1.0, 0.5, 
     Args:
         logits: list of ``[B, 1, s_l, s_l, s_l]`` logits, full resolution first
             (the model's ``out["seg"]``).
-        occupancy: ``[B, 1, S, S, S]`` float 0/1 heart mask; area-averaged to each ``s_l``.
+        occupancy: ``[B, 1, N, N, N]`` float 0/1 heart mask; area-averaged to each ``s_l``.
         level_weights: weight per level (extra levels beyond the list are ignored).
     Returns:
         ``(loss, {"bce": float, "dice": float})`` (the full-resolution level's values).
@@ -31,7 +34,7 @@ def segmentation_loss(logits, occupancy: torch.Tensor, level_weights=(1.0, 0.5, 
     if not logits:
         raise InputError("logits: empty list (the model ran without its segmentation head)")
     if occupancy.dim() != 5 or occupancy.shape[1] != 1:
-        raise InputError(f"occupancy: expected [B, 1, S, S, S], got {tuple(occupancy.shape)}")
+        raise InputError(f"occupancy: expected [B, 1, N, N, N], got {tuple(occupancy.shape)}")
     total, wsum, info = 0.0, 0.0, {}
     for l, z in enumerate(logits[: len(level_weights)]):
         t = occupancy if z.shape[2:] == occupancy.shape[2:] else F.interpolate(occupancy, size=z.shape[2:], mode="area")

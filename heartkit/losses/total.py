@@ -9,6 +9,8 @@ against GT points of region ``r``)::
     mesh_k = sum_r [(10 P_r)^a (10 N_r)^b + 20 C_r]           (mean over the batch)
 
     total = sum_k w_k mesh_k + w_seg seg                      (w = 1, 1, 2; w_seg = 100)
+
+The method: docs/method.md §5.9.
 """
 
 from __future__ import annotations
@@ -174,7 +176,7 @@ def total_loss(out: dict, batch: dict, topology: MeshTopology, cfg: LossConfig |
 
     Args:
         out: the model's output ``{"blocks": [{"S", "V", "count"}...], "seg": [...] | None}``.
-        batch: ``{"occupancy": [B, 1, S, S, S], "gt_points": list of [m_b, 3] (grid frame),
+        batch: ``{"occupancy": [B, 1, N, N, N], "gt_points": list of [m_b, 3] (grid frame),
             "gt_normals": list of [m_b, 3], "gt_region": list of [m_b] int64, ...}``.
         topology: :class:`MeshTopology` of the model's template (moved to the outputs' device here).
         cfg: :class:`LossConfig` (default weights when None).
@@ -216,7 +218,7 @@ def total_loss(out: dict, batch: dict, topology: MeshTopology, cfg: LossConfig |
     seg = out.get("seg")
     if seg is not None and cfg.seg_weight:
         if "occupancy" not in batch:
-            raise InputError("batch: needs 'occupancy' [B, 1, S, S, S] for the segmentation loss")
+            raise InputError("batch: needs 'occupancy' [B, 1, N, N, N] for the segmentation loss")
         occ = torch.as_tensor(batch["occupancy"], dtype=torch.float32, device=dev)
         l_seg, info = segmentation_loss(seg, occ, cfg.seg_level_weights)
         loss = loss + cfg.seg_weight * l_seg

@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..geometry import face_rings, plane_distance
 from ..labels import STRUCTURES
 from .surface import as_surface
 
@@ -48,16 +49,6 @@ def _unit(x: np.ndarray, name: str) -> np.ndarray:
     if not n > 1e-300:
         raise InputError(f"{name}: degenerate (zero-area) faces, no normal defined")
     return x / n
-
-
-def plane_distance(points) -> float:
-    """Mean distance (same units as ``points``) of ``(m, 3)`` points, ``m >= 3``, to their least-squares plane."""
-    p = np.asarray(points, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 3 or len(p) < 3:
-        raise InputError(f"points: need an (m >= 3, 3) array, got shape {p.shape}")
-    c = p - p.mean(0)
-    n = np.linalg.svd(c, full_matrices=False)[2][-1]
-    return float(np.abs(c @ n).mean())
 
 
 def _key(region: int, cap: int) -> str:
@@ -88,17 +79,7 @@ def _wall(s, cf: np.ndarray, rings: int) -> np.ndarray:
         return wall
     if rings < 1:
         raise InputError(f"rings: must be >= 1, got {rings}")
-    cand = same & (s.cap_id == 0)
-    seen = np.zeros(len(s.vertices), bool)
-    seen[s.faces[cf].ravel()] = True
-    taken = np.zeros(len(s.faces), bool)
-    for _ in range(rings):
-        ring = cand & ~taken & seen[s.faces].any(1)
-        if not ring.any():
-            break
-        taken |= ring
-        seen[s.faces[ring].ravel()] = True
-    return np.flatnonzero(taken)
+    return np.flatnonzero(face_rings(s.faces, cf, rings, candidates=same & (s.cap_id == 0)))
 
 
 def cap_coplanarity(vertices_world, faces, cap_id, face_region=None) -> dict[str, float]:

@@ -20,7 +20,8 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import InputError
-from .surface import as_surface, check_mesh, structure_names
+from ..geometry import check_mesh
+from .surface import as_surface, structure_names
 
 log = get_logger(__name__)
 

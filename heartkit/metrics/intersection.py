@@ -19,29 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .surface import Surface, _compact, check_mesh, structure_names
+from ..geometry import remove_unreferenced, self_intersecting_faces
+
+from .surface import Surface, structure_names
 
 __all__ = ["self_intersecting_faces", "self_intersection_pct", "intersect_other_pct"]
-
-
-def self_intersecting_faces(vertices, faces) -> np.ndarray:
-    """Which faces of one surface cross another of its faces.
-
-    Args:
-        vertices: ``(n, 3)`` float (any frame; world mm for metrics).
-        faces: ``(f, 3)`` int.
-    Returns:
-        ``(f,)`` bool.
-    """
-    import igl.copyleft.cgal as cgal
-
-    v, f = check_mesh(vertices, faces)
-    hit = np.zeros(len(f), bool)
-    if len(f) < 2:
-        return hit
-    pairs = cgal.remesh_self_intersections(v, f, detect_only=True)[2]
-    hit[np.asarray(pairs, np.int64).ravel()] = True
-    return hit
 
 
 def _parts(vertices, faces, region, structures):
@@ -100,7 +82,7 @@ def intersect_other_pct(vertices_world, faces, face_region, structures=None) -> 
         rest = s.face_region != lab
         h = 0
         if rest.any():
-            vb, fb = _compact(s.vertices, s.faces[rest])
+            vb, fb = remove_unreferenced(s.vertices, s.faces[rest])
             pairs = np.asarray(cgal.intersect_other(va, fa, vb, fb, detect_only=True)[0], np.int64)
             h = len(np.unique(pairs[:, 0])) if pairs.size else 0
         out[name] = _pct(h, len(fa))

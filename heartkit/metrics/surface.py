@@ -14,43 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError, InputError, MeshError, MismatchError
+from ..geometry import check_mesh, mask_isosurface, polydata_faces, region_ids, remove_unreferenced
 from ..labels import STRUCTURES
 
 __all__ = ["Surface", "as_surface", "check_mesh", "face_labels", "surface_from_labels", "read_surface"]
-
-
-def check_mesh(vertices, faces, vname: str = "vertices", fname: str = "faces") -> tuple[np.ndarray, np.ndarray]:
-    """Validate a triangle mesh.
-
-    Args:
-        vertices: ``(n, 3)`` float, any frame (metrics use world mm).
-        faces: ``(f, 3)`` int vertex ids.
-        vname, fname: the arguments' names, for error messages.
-    Returns:
-        ``(vertices float64 (n, 3), faces int64 (f, 3))``, C-contiguous.
-    Raises:
-        InputError: wrong shapes, NaN/inf coordinates, ids out of range.
-    """
-    v = np.asarray(vertices)
-    f = np.asarray(faces)
-    if v.ndim != 2 or v.shape[1] != 3:
-        raise InputError(f"{vname}: must be an (n, 3) array, got shape {v.shape}")
-    if f.ndim != 2 or f.shape[1] != 3:
-        raise InputError(f"{fname}: must be an (f, 3) array of triangles, got shape {f.shape}")
-    if f.size and not np.issubdtype(f.dtype, np.integer):
-        if not np.all(np.isfinite(f)) or not np.all(f == np.round(f)):
-            raise InputError(f"{fname}: must hold integer vertex ids")
-    try:
-        v = np.ascontiguousarray(v, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{vname}: not numeric ({v.dtype})") from None
-    f = np.ascontiguousarray(f, dtype=np.int64)
-    bad = ~np.isfinite(v)
-    if bad.any():
-        raise InputError(f"{vname}: {int(bad.any(1).sum())} vertices have NaN or infinite coordinates")
-    if f.size and (f.min() < 0 or f.max() >= len(v)):
-        raise InputError(f"{fname}: vertex ids must lie in [0, {len(v)}), got [{f.min()}, {f.max()}]")
-    return v, f
 
 
 def face_labels(region, n_vertices: int, faces: np.ndarray, name: str = "region") -> np.ndarray:
@@ -121,21 +88,7 @@ class Surface:
             ``(vertices (m, 3) float64 world mm, faces (g, 3) int64)`` with only the
             vertices its faces use (renumbered).
         """
-        return _compact(self.vertices, self.faces[self.face_region == label])
-
-
-def _compact(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    used, inv = np.unique(faces.ravel(), return_inverse=True)
-    return vertices[used], inv.reshape(-1, 3).astype(np.int64)
-
-
-def _cell_or_point(mesh, key: str, faces: np.ndarray):
-    if key in mesh.cell_data:
-        return np.asarray(mesh.cell_data[key])
-    if key in mesh.point_data:
-        a = np.asarray(mesh.point_data[key])
-        return a[faces[:, 0]] if a.ndim == 1 else None
-    return None
+        return remove_unreferenced(self.vertices, self.faces[self.face_region == label])
 
 
 def from_polydata(mesh, source: str = "mesh") -> Surface:
@@ -151,13 +104,14 @@ def from_polydata(mesh, source: str = "mesh") -> Surface:
         raise MismatchError(f"{source}: is in the {str(fd['heartkit_frame'][0])!r} frame; metrics need world mm")
     if not mesh.is_all_triangles:
         mesh = mesh.triangulate()
-    faces = np.asarray(mesh.faces).reshape(-1, 4)[:, 1:].astype(np.int64)
-    region = _cell_or_point(mesh, "RegionId", faces)
-    if region is None:
+    faces = polydata_faces(mesh)
+    ids = region_ids(mesh, faces)
+    if ids is None:
         raise FileFormatError(f"{source}: has no RegionId array (cell or point)")
+    cap, wall = (region_ids(mesh, faces, name) for name in ("Face_ID", "Side_ID"))
     try:
-        return Surface(np.asarray(mesh.points), faces, region,
-                       _cell_or_point(mesh, "Face_ID", faces), _cell_or_point(mesh, "Side_ID", faces))
+        return Surface(np.asarray(mesh.points), faces, ids[1], None if cap is None else cap[1],
+                       None if wall is None else wall[1])
     except InputError as e:
         raise MeshError(f"{source}: {e}") from None
 
@@ -187,9 +141,9 @@ def as_surface(mesh, name: str = "mesh") -> Surface:
 def surface_from_labels(labels, affine, structures=None) -> Surface:
     """Ground-truth surfaces from a label map: marching cubes per structure, no smoothing.
 
-    Each structure's surface is the 0.5 level set of its binary mask (padded by
-    one voxel so it closes at the image border), mapped to world mm by the
-    affine and oriented outward (positive signed volume). Myo is the boundary of
+    Each structure's surface is the 0.5 level set of its binary mask
+    (:func:`heartkit.geometry.mask_isosurface`, zero-padded so it closes at the image
+    border), mapped to world mm by the affine and oriented outward. Myo is the boundary of
     the myocardium voxels, as heartkit's templates build it.
 
     Args:
@@ -199,10 +153,6 @@ def surface_from_labels(labels, affine, structures=None) -> Surface:
     Returns:
         :class:`Surface` in world mm (no caps).
     """
-    from skimage.measure import marching_cubes
-
-    from ..frames import voxel_to_world
-
     lab = np.asarray(labels)
     if lab.ndim != 3:
         raise InputError(f"labels: expected a 3D label map, got shape {lab.shape}")
@@ -210,13 +160,8 @@ def surface_from_labels(labels, affine, structures=None) -> Surface:
     structures = present if structures is None else [int(s) for s in structures if int(s) in present]
     vs, fs, rs, off = [], [], [], 0
     for s in structures:
-        m = np.pad(lab == s, 1).astype(np.float32)
-        v, f, _, _ = marching_cubes(m, 0.5)
-        v = voxel_to_world(v - 1.0, affine)
-        f = f.astype(np.int64)
-        tri = v[f]
-        if np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() < 0:
-            f = f[:, ::-1]
+        v, f = mask_isosurface(lab == s, affine, margin=1, clamp=True, pad=1, allow_degenerate=True,
+                               name=f"labels: structure {s}")
         vs.append(v)
         fs.append(f + off)
         rs.append(np.full(len(f), s, np.int32))

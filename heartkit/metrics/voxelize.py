@@ -20,8 +20,9 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import InputError
-from ..frames import _affine, voxel_to_world, world_to_voxel
-from .surface import check_mesh, face_labels
+from ..frames import check_affine, voxel_to_world, world_to_voxel
+from ..geometry import check_mesh
+from .surface import face_labels
 
 log = get_logger(__name__)
 
@@ -89,7 +90,7 @@ def mesh_to_labels(vertices_world, faces, region, shape, affine, structures=None
     shape = tuple(int(s) for s in shape)
     if len(shape) != 3 or min(shape) < 1:
         raise InputError(f"shape: expected a 3D grid shape, got {shape}")
-    _affine(affine)
+    check_affine(affine)
     labels = sorted({int(r) for r in np.unique(fr) if r > 0}) if structures is None else [int(s) for s in structures]
     bad = [s for s in labels if not 0 < s < 256]
     if bad:

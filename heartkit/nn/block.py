@@ -1,4 +1,7 @@
-"""One deformation block: image features at S -> GCN -> dx; S <- S + dx; V = W S[handles]."""
+"""One deformation block: image features at S -> GCN -> dx; S <- S + dx; V = W S[handles].
+
+The method: docs/method.md §4.4.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""Chebyshev graph convolution (Defferrard et al. 2016) of order K on a fixed graph."""
+"""Chebyshev graph convolution (Defferrard et al. 2016) of order K on a fixed graph.
+
+The method: docs/method.md §4.3.
+"""
 
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ from ..errors import FileFormatError, MissingFileError
 from ..io.atomic import atomic_path
 from .model import HeartDeformNet
 
-__all__ = ["save_checkpoint", "load_checkpoint"]
+__all__ = ["save_checkpoint", "load_checkpoint", "read_checkpoint", "read_torch_file"]
 
 
 def save_checkpoint(path, model: HeartDeformNet, extra: dict | None = None) -> Path:
@@ -36,6 +36,24 @@ def read_torch_file(path, what: str = "checkpoint"):
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:
         raise FileFormatError(f"{path}: not a readable {what} ({type(e).__name__}: {e})") from None
+
+
+def read_checkpoint(path) -> dict:
+    """A heartkit checkpoint's payload (model or training checkpoint), read onto the CPU with clear errors.
+
+    Raises:
+        MissingFileError: no such file. FileFormatError: truncated, corrupt or not a checkpoint.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise MissingFileError(f"{path}: no such checkpoint")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # truncated zip, garbage, pickled objects refused by weights_only ...
+        raise FileFormatError(f"{path}: not a readable checkpoint, it may be truncated or corrupt ({type(e).__name__}: {e})") from None
+    if not isinstance(payload, dict) or "state_dict" not in payload:
+        raise FileFormatError(f"{path}: not a heartkit checkpoint (no state_dict)")
+    return payload
 
 
 def load_checkpoint(path, space, device=None) -> HeartDeformNet:

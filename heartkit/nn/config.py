@@ -35,7 +35,7 @@ class ModelConfig:
     """Sizes and switches of the network (see the module docstring for the two presets).
 
     Attributes:
-        input_size: voxels per axis of the input cube ``S`` (image ``[B, 1, S, S, S]``);
+        input_size: voxels per axis of the input cube ``N`` (image ``[B, 1, N, N, N]``);
             must be divisible by 16 (four stride-2 levels).
         in_channels: image channels (1).
         encoder_widths: channels of the 5 encoder levels (strides 1/2/2/2/2).

@@ -1,4 +1,7 @@
-"""U-Net segmentation head with deep supervision (one occupancy channel), training only."""
+"""U-Net segmentation head with deep supervision (one occupancy channel), training only.
+
+The method: docs/method.md §4.5.
+"""
 
 from __future__ import annotations
 
@@ -40,8 +43,8 @@ class SegmentationDecoder(nn.Module):
         widths: 4 decoder-block widths, coarse to fine (CPU 32/16/8/4, original 64/32/16/4).
         deep_supervision: also return the level-1 and level-2 partial sums.
 
-    Forward: the encoder's 5 feature volumes -> list of logits, ``[B, 1, S, S, S]``
-    first, then (deep supervision) ``[B, 1, S/2, ...]`` and ``[B, 1, S/4, ...]``.
+    Forward: the encoder's 5 feature volumes -> list of logits, ``[B, 1, N, N, N]``
+    first, then (deep supervision) ``[B, 1, N/2, ...]`` and ``[B, 1, N/4, ...]``.
     """
 
     def __init__(self, encoder_widths, widths, deep_supervision: bool = True):

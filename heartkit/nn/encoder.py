@@ -1,4 +1,7 @@
-"""Residual 3D CNN encoder (Isensee et al. 2017 context modules), 5 levels, strides 1/2/2/2/2."""
+"""Residual 3D CNN encoder (Isensee et al. 2017 context modules), 5 levels, strides 1/2/2/2/2.
+
+The method: docs/method.md §4.1.
+"""
 
 from __future__ import annotations
 
@@ -51,7 +54,7 @@ class Encoder(nn.Module):
         widths: 5 channel counts (CPU default 8/16/32/64/128, original 16/32/64/128/256).
         dropout: channel dropout rate (0.3).
 
-    Forward: image ``[B, C, S, S, S]`` float32 -> list of 5 feature volumes
+    Forward: image ``[B, C, N, N, N]`` float32 -> list of 5 feature volumes
     ``[B, widths[l], S/2^l, S/2^l, S/2^l]`` (voxel ``m`` of level ``l`` sits at input voxel ``2^l m``).
     """
 

@@ -1,4 +1,7 @@
-"""Fourier coordinate embedding ``[sin 2 pi x B, cos 2 pi x B]`` (Tancik et al. 2020)."""
+"""Fourier coordinate embedding ``[sin 2 pi x B, cos 2 pi x B]`` (Tancik et al. 2020).
+
+The method: docs/method.md §4.2 (block 1's coordinate embedding).
+"""
 
 from __future__ import annotations
 

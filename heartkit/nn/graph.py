@@ -1,4 +1,7 @@
-"""The template's mesh graph as the scaled normalised Laplacian ``L~ = 2 L / lambda_max - I``."""
+"""The template's mesh graph as the scaled normalised Laplacian ``L~ = 2 L / lambda_max - I``.
+
+The method: docs/method.md §4.3.
+"""
 
 from __future__ import annotations
 

@@ -2,7 +2,9 @@
 
 Kong & Shadden (TMI 2022), Kong & Shadden 2022. All vertex inputs and outputs
 are in the **grid frame** of :mod:`heartkit.frames` (``[-1, 1]^3``, axis order
-``(i, j, k)``); the image is ``[B, 1, S, S, S]`` laid out ``[B, C, I, J, K]``.
+``(i, j, k)``); the image is ``[B, 1, N, N, N]`` laid out ``[B, C, I, J, K]``.
+
+The method: docs/method.md §4.
 """
 
 from __future__ import annotations
@@ -171,11 +173,11 @@ class HeartDeformNet(nn.Module):
     # ------------------------------------------------------------------ forward
     def _check_image(self, image: torch.Tensor):
         if not torch.is_tensor(image) or image.dim() != 5:
-            raise InputError(f"image: expected a tensor [B, {self.config.in_channels}, S, S, S], got "
+            raise InputError(f"image: expected a tensor [B, {self.config.in_channels}, N, N, N], got "
                              f"{tuple(image.shape) if torch.is_tensor(image) else type(image).__name__}")
         B, C, I, J, K = image.shape
         if C != self.config.in_channels or not (I == J == K) or I % 16:
-            raise InputError(f"image: expected [B, {self.config.in_channels}, S, S, S] with S a multiple of 16, "
+            raise InputError(f"image: expected [B, {self.config.in_channels}, N, N, N] with N a multiple of 16, "
                              f"got {tuple(image.shape)}")
         if image.device != self.device:
             raise InputError(f"image: on {image.device}, the model is on {self.device} (use model.device)")
@@ -184,13 +186,13 @@ class HeartDeformNet(nn.Module):
         """Predict the meshes of every block.
 
         Args:
-            image: ``[B, 1, S, S, S]`` float32 (``S`` a multiple of 16; the config's ``input_size`` by default).
+            image: ``[B, 1, N, N, N]`` float32 (``N`` a multiple of 16; the config's ``input_size`` by default).
             with_seg: run the segmentation head (default: in training mode when the model has one).
             timer: optional :class:`~heartkit.nn.timing.SectionTimer` (sections "encoder",
                 "decoder", "sampling", "gcn", "wp").
         Returns:
             ``{"blocks": [{"S": [B, n, 3], "V": [B, n, 3], "count": c_b}, ...],
-            "seg": [logits [B, 1, S, S, S], [B, 1, S/2, ...], [B, 1, S/4, ...]] or None}``;
+            "seg": [logits [B, 1, N, N, N], [B, 1, N/2, ...], [B, 1, N/4, ...]] or None}``;
             S and V in the grid frame, float32.
         """
         self._check_image(image)
@@ -221,7 +223,7 @@ class HeartDeformNet(nn.Module):
         """Deform another template (other vertices) with this model's handles: ``V_other = W_other P``.
 
         Args:
-            image: ``[B, 1, S, S, S]``.
+            image: ``[B, 1, N, N, N]``.
             weights_onto: per block a ``[n_other, c_b]`` W of the other template for this
                 model's current handle set of that block (a list), or a dict ``{count: W}``.
         Returns:
@@ -248,10 +250,10 @@ class HeartDeformNet(nn.Module):
         """Everything needed to rebuild the model: state_dict (CPU), config, the space's hash.
 
         ``space_recipe`` (when the space is a committed default template's, see
-        :func:`heartkit.template.defaults.space_recipe`) lets ``Predictor.from_checkpoint``
+        :func:`heartkit.space.defaults.space_recipe`) lets ``Predictor.from_checkpoint``
         rebuild the space on a machine that does not have it.
         """
-        from ..template.defaults import space_recipe
+        from ..space.defaults import space_recipe
 
         payload = {
             "kind": CHECKPOINT_KIND,

@@ -9,6 +9,8 @@ weights form a sparse ``[n, I*J*K]`` matrix applied to the channels-last volume
 (one sparse product instead of a per-channel loop), with a hand-written
 backward. :func:`sample_features_reference` is the plain ``grid_sample`` call;
 tests check both agree.
+
+The method: docs/method.md §4.2.
 """
 
 from __future__ import annotations

@@ -2,21 +2,19 @@
 
 Two closed structures in the grid frame: an icosphere (region 3, no caps) and a
 capped cylinder (region 6, a "vessel" with two exactly flat caps and a ring of
-wall faces next to each). W comes from a uniform-graph bi-Laplacian
-(partition of unity, W = I on handle rows), not from the volumetric
-biharmonic solve of :mod:`heartkit.space`: good enough to exercise the network
-and the losses without depending on the template/space builders.
+wall faces next to each). W comes from the surface variant of biharmonic
+coordinates (:mod:`heartkit.space.surface`: partition of unity, W = I on handle
+rows, no tet mesh): good enough to exercise the network and the losses in a
+fraction of a second.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 
-from ..errors import InputError
+from ..geometry import farthest_points
 
-__all__ = ["icosphere", "capped_cylinder", "toy_template", "toy_space", "fps", "bilaplacian_weights"]
+__all__ = ["icosphere", "capped_cylinder", "toy_template", "toy_space"]
 
 
 def icosphere(subdivisions: int = 2) -> tuple[np.ndarray, np.ndarray]:
@@ -112,53 +110,19 @@ def toy_template(sphere_subdivisions: int = 2, n_around: int = 16, n_rings: int 
     return Template(V, F, region, face_region, cap, wall, Cube((0.0, 0.0, 0.0), 100.0, 64), caps, "toy")
 
 
-def fps(points: np.ndarray, count: int, start: int = 0) -> np.ndarray:
-    """Euclidean farthest-point sampling: ``count`` ids into ``points (n, 3)``, starting at ``start``."""
-    P = np.asarray(points, float)
-    if not 1 <= count <= len(P):
-        raise InputError(f"count: must be in [1, {len(P)}], got {count}")
-    ids = [int(start)]
-    d = np.linalg.norm(P - P[start], axis=1)
-    for _ in range(count - 1):
-        i = int(np.argmax(d))
-        ids.append(i)
-        d = np.minimum(d, np.linalg.norm(P - P[i], axis=1))
-    return np.array(ids, np.int64)
-
-
-def bilaplacian_weights(faces: np.ndarray, n: int, handles: np.ndarray) -> np.ndarray:
-    """``W (n, c)`` minimising ``||L W||^2`` (uniform graph Laplacian) with ``W[handles] = I``.
-
-    Rows sum to 1 (constants are harmonic) as long as every connected
-    component holds a handle.
-    """
-    from .graph import mesh_edges
-
-    e = mesh_edges(faces, n)
-    A = sp.coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)).tocsr()
-    L = sp.diags(np.asarray(A.sum(1)).ravel()) - A
-    Q = (L.T @ L).tocsr()
-    handles = np.asarray(handles, np.int64)
-    free = np.setdiff1d(np.arange(n), handles)
-    W = np.zeros((n, len(handles)))
-    W[handles, np.arange(len(handles))] = 1.0
-    if len(free):
-        lu = splu(Q[free][:, free].tocsc())
-        W[free] = lu.solve(-(Q[free][:, handles] @ np.eye(len(handles))))
-    return W
-
-
 def toy_space(template=None, counts=(8, 8, 24)):
     """A :class:`~heartkit.space.DeformationSpace` for ``template`` (default :func:`toy_template`).
 
-    Handles: Euclidean FPS per count; W: :func:`bilaplacian_weights`.
+    Handles: Euclidean farthest points per count; W: the surface variant of biharmonic
+    coordinates (:func:`heartkit.space.surface.surface_biharmonic_coordinates`, no tet mesh).
     """
     from ..space.container import DeformationSpace
+    from ..space.surface import surface_biharmonic_coordinates
 
     t = toy_template() if template is None else template
     handles, weights = {}, {}
     for c in sorted(set(int(x) for x in counts)):
-        h = fps(t.vertices, c)
+        h = farthest_points(t.vertices, c)
         handles[c] = h
-        weights[c] = bilaplacian_weights(t.faces, t.n_vertices, h)
-    return DeformationSpace(t, handles, weights, k=2, meta={"solver": "toy bi-Laplacian (graph)"})
+        weights[c] = surface_biharmonic_coordinates(t.vertices, t.faces, h, k=2)
+    return DeformationSpace(t, handles, weights, k=2, meta={"solver": "surface biharmonic (toy)"})

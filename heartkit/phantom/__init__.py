@@ -7,7 +7,7 @@ paths within the physiological ranges of docs/population.md
 primitives (:mod:`.shapes`, :mod:`.anatomy`, :mod:`.compose`), a cardiac phase
 (:mod:`.motion`), a global pose and a smooth elastic warp (:mod:`.warp`), a CT-
 or MR-like image (:mod:`.torso`, :mod:`.image`), optional crops (:mod:`.crop`)
-and ground-truth surfaces (:mod:`.surfaces`). :mod:`.cohort` writes folders of
+and ground-truth surfaces (:func:`heartkit.geometry.label_surfaces`). :mod:`.cohort` writes folders of
 them and :mod:`.cli` is ``heartkit phantom``.
 
 Main entry points::
@@ -19,7 +19,6 @@ Main entry points::
 """
 
 from .params import FOV_MM, MAX_SIZE, MIN_SIZE, MODALITIES, VARIANTS
-from .preview import preview
 from .subject import Subject, generate_labels, generate_subject, reference_subject
 
 
@@ -44,5 +43,4 @@ __all__ = [
     "reference_subject",
     "write_cohort",
     "write_series",
-    "preview",
 ]

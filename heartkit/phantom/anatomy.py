@@ -213,7 +213,7 @@ def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate
     Chamber volumes (LA, RA, RV) are *solved*: each chamber's body is scaled
     until its volume after composition (walls, priorities, vessel stubs
     included) matches the drawn end-diastolic volume times the phase's volume
-    ratio, on a 3 mm calibration grid (:func:`_solve_scale`).
+    ratio, on a 4 mm calibration grid (:meth:`_Calibrator.solve`, secant steps on the scale).
 
     Args:
         params: a parameter set from :func:`~heartkit.phantom.params.sample_params`

@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..labels import VARIANTS
 
 #: Physical field of view (mm) between the centres of the first and last voxel along each axis.
 FOV_MM = 180.0
@@ -75,7 +76,6 @@ POPULATION: dict[str, dict] = {
     "lv_elevation": dict(male=(29.0, 6.0), female=(29.0, 6.0), unit="deg", size=False,
                          meaning="LV long axis below the axial plane", source="axis"),
 }
-VARIANTS = ("wh", "mmwhs")
 
 #: group -> name -> (low, high, unit, meaning)
 RANGES: dict[str, dict[str, tuple[float, float, str, str]]] = {

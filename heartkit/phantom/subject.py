@@ -83,7 +83,7 @@ class Subject:
             ``pyvista.PolyData`` in world mm with point/cell ``RegionId`` and outward point ``Normals``
             (cached for the default smoothing).
         """
-        from .surfaces import label_surfaces
+        from ..geometry.label_surfaces import label_surfaces
 
         default = (n_iter, pass_band) == (30, 0.05)
         if default and self._truth is not None:

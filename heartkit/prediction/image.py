@@ -16,7 +16,7 @@ class PreparedImage:
     """A volume ready for the network, with the way back to millimetres.
 
     Attributes:
-        tensor: ``[1, 1, S, S, S]`` float32 torch tensor in ``[-1, 1]`` (cube array ``[i, j, k]``).
+        tensor: ``[1, 1, N, N, N]`` float32 torch tensor in ``[-1, 1]`` (cube array ``[i, j, k]``).
         cube: the :class:`~heartkit.frames.Cube` (grid frame <-> world mm).
         shape: the source image's 3D shape.
         affine: ``(4, 4)`` the source image's voxel -> world mm affine.
@@ -39,7 +39,7 @@ def prepare_array(image, affine, size: int, modality: str | None = None, name: s
     Args:
         image: ``[I, J, K]`` float array, voxel frame (CT in HU, MR in a.u.).
         affine: ``(4, 4)`` voxel -> world mm (RAS).
-        size: the model's input size ``S``.
+        size: the model's input size ``N``.
         modality: ``"ct"`` / ``"mr"`` (default: guessed from the intensities).
         name: how errors refer to the image.
         fit: cube fit (:meth:`heartkit.frames.Cube.for_image`).

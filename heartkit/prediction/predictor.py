@@ -137,15 +137,16 @@ def build_default_space(space_hash: str, recipe=None, template_hash=None, counts
     Args:
         space_hash: the hash the result must have.
         recipe: a checkpoint's ``space_recipe``
-            (``{"template": "wh", "template_hash", "counts", "k"}``, :func:`heartkit.template.defaults.space_recipe`).
+            (``{"template": "wh", "template_hash", "counts", "k"}``, :func:`heartkit.space.defaults.space_recipe`).
         template_hash, counts: without a recipe (older checkpoints), every default template whose
             hash is ``template_hash`` is tried with these handle counts and k = 2.
-        cache_dir: where :func:`~heartkit.template.defaults.default_space` caches it (default: the space cache).
+        cache_dir: where :func:`~heartkit.space.defaults.default_space` caches it (default: the space cache).
     Returns:
         the space, or None when no default template gives ``space_hash``.
     """
     from ..space.build import default_cache_dir
-    from ..template.defaults import default_space, default_template_hashes, default_template_path
+    from ..space.defaults import default_space
+    from ..template.defaults import default_template_hashes, default_template_path
 
     hashes = default_template_hashes()
     try:
@@ -223,7 +224,7 @@ class Predictor:
         """
         from ..nn.model import HeartDeformNet
         from ..space import DeformationSpace
-        from ..training.checkpoint import read_checkpoint
+        from ..nn.checkpoint import read_checkpoint
 
         checkpoint = Path(checkpoint)
         try:

@@ -39,7 +39,7 @@ def coarse_volume(volume, affine, cube: Cube, order: int = 1, cval: float = -1.0
         order: interpolation order (1 linear).
         cval: value outside the image (the normalised background, -1).
     Returns:
-        ``[S, S, S]`` float32 on ``cube``'s array ``[i, j, k]``.
+        ``[N, N, N]`` float32 on ``cube``'s array ``[i, j, k]``.
     """
     from ..data.preprocess import sample_volume
 

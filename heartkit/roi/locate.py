@@ -55,7 +55,7 @@ def heart_region(prob, cube: Cube, threshold: float = 0.5, name: str = "image") 
     """The heart's centre and box from heart probabilities on the coarse cube.
 
     Args:
-        prob: ``[S, S, S]`` float in ``[0, 1]`` on ``cube``'s array.
+        prob: ``[N, N, N]`` float in ``[0, 1]`` on ``cube``'s array.
         cube: the coarse cube.
         threshold: probability that counts as heart.
         name: the image, for errors.

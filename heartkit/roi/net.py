@@ -32,8 +32,8 @@ class Localiser(nn.Module):
 
     Args:
         widths: channels of the stem / half / quarter / eighth resolution levels.
-        size: the coarse cube's voxels per axis ``S`` (divisible by 8).
-    Input ``[B, 1, S, S, S]`` normalised intensities (``[-1, 1]``, cube array ``[i, j, k]``); output
+        size: the coarse cube's voxels per axis ``N`` (divisible by 8).
+    Input ``[B, 1, N, N, N]`` normalised intensities (``[-1, 1]``, cube array ``[i, j, k]``); output
     ``[B, 1, S/2, S/2, S/2]`` logits of "inside the heart" (any of the seven labels) on
     :meth:`output_cube` (each output voxel is the mean of 2^3 input voxels).
     """
@@ -62,6 +62,26 @@ class Localiser(nn.Module):
     def config(self) -> dict:
         return {"widths": list(self.widths), "size": self.size}
 
+    def fuse(self) -> "Localiser":
+        """Fold every BatchNorm into the convolution before it, in place, for inference (eval mode only).
+
+        Each ``Conv3d -> BatchNorm3d`` pair becomes one convolution with the normalisation in its
+        weights and bias (:func:`torch.nn.utils.fusion.fuse_conv_bn_eval`) and an identity: the same
+        output (to float rounding) with one pass over each feature map less.
+        """
+        from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+        if self.training:
+            raise RuntimeError("Localiser.fuse: call eval() first (training needs the BatchNorm layers)")
+        for seq in self.modules():
+            if not isinstance(seq, nn.Sequential):
+                continue
+            for i in range(len(seq) - 1):
+                if isinstance(seq[i], nn.Conv3d) and isinstance(seq[i + 1], nn.BatchNorm3d):
+                    seq[i] = fuse_conv_bn_eval(seq[i], seq[i + 1])
+                    seq[i + 1] = nn.Identity()
+        return self
+
     @staticmethod
     def output_cube(cube):
         """The cube of the output voxels (2x average pooling of ``cube``: same centre, half the voxels)."""
@@ -75,7 +95,8 @@ def load_localiser(path) -> tuple[Localiser, dict]:
     """Read a localiser file written by :func:`heartkit.roi.train.train_localiser`.
 
     Returns:
-        ``(model in eval mode on the CPU, metadata dict)``.
+        ``(model in eval mode on the CPU, its BatchNorms folded into the convolutions (:meth:`Localiser.fuse`),
+        metadata dict)``.
     Raises:
         MissingFileError, FileFormatError naming the file.
     """
@@ -90,5 +111,5 @@ def load_localiser(path) -> tuple[Localiser, dict]:
         m.load_state_dict(ck["state_dict"])
     except RuntimeError as e:
         raise FileFormatError(f"{path}: weights do not fit the localiser's config ({e})") from None
-    m.eval()
+    m.eval().fuse()
     return m, {k: v for k, v in ck.items() if k not in ("state_dict",)}

@@ -32,7 +32,7 @@ RENDER_SIZE = 80
 
 
 def localiser_sample(seed: int, size: int = COARSE_SIZE, render: int = RENDER_SIZE) -> dict:
-    """One training subject: ``{"x": [S,S,S] float16 input, "y": [S,S,S] float16 heart fraction, "center": (3,)
+    """One training subject: ``{"x": [N,N,N] float16 input, "y": [N,N,N] float16 heart fraction, "center": (3,)
     world mm centroid of the heart, "fov_mm", "modality"}``."""
     from ..data.preprocess import normalize_intensity
     from ..frames import voxel_to_world

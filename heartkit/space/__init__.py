@@ -15,10 +15,10 @@ def __getattr__(name):
     # lazy: `import heartkit.space` stays light
     lazy = {
         "build_space": "build", "load_or_build_space": "build", "space_onto": "build", "swap_template": "build",
-        "read_any_template": "build", "biharmonic_coordinates": "biharmonic", "laplacian_energy": "biharmonic",
+        "biharmonic_coordinates": "biharmonic", "laplacian_energy": "biharmonic",
         "surface_biharmonic_coordinates": "surface", "FreeFormDeformation": "ffd", "union_surface": "union",
         "tetrahedralize": "tets", "template_handles": "handles", "farthest_point_sampling": "handles",
-        "barycentric_matrix": "interpolate",
+        "barycentric_matrix": "interpolate", "default_space": "defaults", "space_recipe": "defaults",
     }
     if name in lazy:
         import importlib
@@ -28,7 +28,7 @@ def __getattr__(name):
 
 
 __all__ = [
-    "DeformationSpace", "build_space", "load_or_build_space", "space_onto", "swap_template", "read_any_template",
+    "DeformationSpace", "default_space", "space_recipe", "build_space", "load_or_build_space", "space_onto", "swap_template",
     "biharmonic_coordinates", "laplacian_energy", "surface_biharmonic_coordinates", "FreeFormDeformation",
     "union_surface", "tetrahedralize", "template_handles", "farthest_point_sampling", "barycentric_matrix",
 ]

@@ -26,6 +26,8 @@ factors the same ``A_ff`` with CHOLMOD through the ``cholespy`` package and
 solves all handles at once (about 2x slower than ``"heartkit"`` here: its
 wheel bundles the reference BLAS; see ``benchmarks/biharmonic.py``);
 ``solver="splu"`` uses scipy's SuperLU on the same system (a cross-check).
+
+The method: docs/method.md §3.1 (the closed form) and §3.2 (the energy, written the same way there).
 """
 
 from __future__ import annotations

@@ -23,6 +23,8 @@ Pipeline of :func:`build_space` (all in the grid frame):
 :func:`space_onto` / :func:`swap_template` interpolate the same tet weights onto
 any other mesh in the same frame (the original's ``lv_template.vtp``, a
 sub-mesh): linear precision holds there too, for points inside the tet mesh.
+
+The method: docs/method.md §3 (biharmonic coordinates) and §8.3 (template swap).
 """
 
 from __future__ import annotations
@@ -72,7 +74,8 @@ def build_space(
         template: :class:`~heartkit.template.Template`, grid frame.
         counts: handle counts (each its own W).
         k: 2 (biharmonic) or 3 (triharmonic, as the original).
-        solver: ``"heartkit"`` or ``"libigl"`` (see :func:`~heartkit.space.biharmonic.biharmonic_coordinates`).
+        solver: ``"heartkit"`` (default), ``"libigl"``, ``"cholespy"`` or ``"splu"``
+            (see :func:`~heartkit.space.biharmonic.biharmonic_coordinates`).
         max_volume: TetGen max tet volume in grid units cubed (default: chosen
             for about ``tet_vertices`` tet vertices).
         tet_vertices: target tet-mesh size when ``max_volume`` is ``None``.
@@ -246,23 +249,3 @@ def load_or_build_space(template, counts=DEFAULT_COUNTS, k: int = 2, cache_dir=N
     folder.mkdir(parents=True, exist_ok=True)
     sp.save(path, compress=False)  # dense float64 W hardly compresses; saving compressed is slow
     return sp
-
-
-def read_any_template(path):
-    """Read a template ``.vtp``, or any surface mesh in a template frame, as a Template.
-
-    A mesh without ``RegionId`` (the original's ``lv_template.vtp``) gets region 0
-    everywhere, and cap ids from SimVascular's ``ModelFaceID`` (1 = wall -> 0,
-    k > 1 -> cap k - 1) where present. Frames as :func:`heartkit.template.read_template`
-    (no ``heartkit_frame`` field: the original's ``[0, 1]`` frame, mapped by ``2 x - 1``).
-    """
-    from ..io.mesh import read_mesh
-    from ..template.core import template_from_polydata
-
-    mesh = read_mesh(path)
-    if "RegionId" not in mesh.point_data and "RegionId" not in mesh.cell_data:
-        mesh = mesh.copy()
-        mesh.point_data["RegionId"] = np.zeros(mesh.n_points, np.int32)
-        if "Face_ID" not in mesh.cell_data and "ModelFaceID" in mesh.cell_data:
-            mesh.cell_data["Face_ID"] = np.maximum(np.rint(np.asarray(mesh.cell_data["ModelFaceID"])).astype(np.int32) - 1, 0)
-    return template_from_polydata(mesh, name=Path(path).stem, source=str(path))

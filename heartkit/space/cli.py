@@ -44,8 +44,8 @@ def configure(p) -> None:
 
 
 def run(args) -> int:
-    from ..template.core import read_template
-    from .build import build_space, read_any_template, swap_template
+    from ..template.core import read_any_template, read_template
+    from .build import build_space, swap_template
     from .container import DeformationSpace
 
     out = check_output_file(args.out, ".npz", args.overwrite)

@@ -72,6 +72,15 @@ class DeformationSpace:
             return self.handle_points[c]
         return self.template.vertices[self.handles[c]]
 
+    def basis(self, count: int):
+        """The ``count``-handle set as a :class:`~heartkit.space.basis.LinearBasis` (W, rest positions, handle ids)."""
+        from .basis import LinearBasis
+
+        c = int(count)
+        rest = self.control_points(c)
+        ids = None if c in self.handle_points else np.asarray(self.handles[c], np.int64)
+        return LinearBasis(self.weights[c], rest, ids, "biharmonic")
+
     @property
     def counts(self) -> list[int]:
         """Handle counts available, ascending."""

@@ -14,6 +14,8 @@ where notebooks and the explorer use it: ``weights`` (``(n, c)`` float64),
 ``control_points`` (``(c, 3)`` rest positions), ``deform(P)``.
 Weights are dense (every control moves every point): ``n x c`` doubles, so
 keep lattices small (the original HeartFFDNet used 16^3 = 4096 controls).
+
+The method: docs/method.md §3.6.
 """
 
 from __future__ import annotations
@@ -84,6 +86,14 @@ class FreeFormDeformation:
     def counts(self) -> list[int]:
         """``[c]``, like :attr:`DeformationSpace.counts`."""
         return [self.n_controls]
+
+    def basis(self, count: int | None = None):
+        """The lattice as a :class:`~heartkit.space.basis.LinearBasis` (the interface of :meth:`DeformationSpace.basis`)."""
+        from .basis import LinearBasis
+
+        if count is not None and int(count) != self.n_controls:
+            raise InputError(f"count: this FFD has {self.n_controls} controls, not {count}")
+        return LinearBasis(self.weights, self.control_points, None, "ffd")
 
     def deform(self, P, count: int | None = None) -> np.ndarray:
         """``(n, 3)`` float64 deformed points ``weights @ P`` for control positions ``P`` ``(c, 3)``."""

@@ -7,6 +7,8 @@ starts at vertex 0 and always takes the vertex farthest from those taken
 handles are the 75-handle set. The network reads handles as rows of its
 per-vertex prediction, so each sample is then mapped to the nearest template
 vertex (the next nearest free one where two samples share a nearest vertex).
+
+The method: docs/method.md §3.4.
 """
 
 from __future__ import annotations

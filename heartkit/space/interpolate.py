@@ -9,6 +9,8 @@ closest point on the tet mesh's boundary (non-negative, bounded, but linear
 precision is lost there by the distance to the mesh); ``"extrapolate"`` uses
 the nearest boundary tet's unclamped barycentrics (linear precision kept,
 weights may grow with the distance).
+
+The method: docs/method.md §3.7.
 """
 
 from __future__ import annotations

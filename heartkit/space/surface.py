@@ -13,6 +13,8 @@ curved surface ``L x`` is the mean-curvature normal. So ``W @ V[handles]``
 does not reproduce the mesh (about 1% of the bounding-box diagonal near open
 boundaries). The volumetric coordinates of :mod:`heartkit.space.biharmonic`
 keep linear precision; the model uses those.
+
+The method: docs/method.md §3.5.
 """
 
 from __future__ import annotations

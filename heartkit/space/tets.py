@@ -4,6 +4,8 @@ The original HeartDeformNets called TetGen with ``q0.5a5e-7YV`` in its
 ``[0, 1]`` frame: a maximum tet volume of about one voxel of its 128 grid,
 and ``Y`` so that no Steiner point is added on the surface. In the grid frame
 (``g = 2 x - 1``) that voxel is ``(2 / 128)^3 = 3.8e-6``, the default here.
+
+The method: docs/method.md §3.2 (why a tet mesh).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ def max_volume_for(vertices, faces, target_vertices: int) -> float:
     Returns:
         max tet volume in the vertices' units cubed.
     """
-    from ..template.checks import signed_volume
+    from ..geometry import signed_volume
 
     V = np.asarray(vertices, dtype=np.float64)
     vol = abs(signed_volume(V, faces))
@@ -75,7 +77,7 @@ def tetrahedralize(
     """
     import igl.copyleft.tetgen as tg
 
-    from ..template.checks import check_surface
+    from ..geometry import check_surface
 
     V = np.ascontiguousarray(vertices, dtype=np.float64)
     F = np.ascontiguousarray(faces, dtype=np.int64)

@@ -15,7 +15,7 @@ this module goes through a voxel grid instead:
 3. largest component, windowed-sinc smoothing (VTK; skipped where it would
    make the sheets of a narrow gap intersect), edge-collapse decimation
    (libigl, blocking collapses that would self-intersect) to ``target_vertices``,
-4. checks: closed, manifold, outward (:func:`heartkit.template.checks.check_surface`),
+4. checks: closed, manifold, outward (:func:`heartkit.geometry.check_surface`),
    no self-intersection (libigl/CGAL), and every template vertex inside (generalised winding number > 1/2); if one
    is outside, the margin grows by 1.5x and the surface is remade.
 """
@@ -25,32 +25,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError, MeshError
+from ..geometry import check_surface, largest_component, self_intersecting_pairs, signed_volume, to_polydata
 from .._log import get_logger
 
 log = get_logger(__name__)
 _ATTEMPTS = 4
-
-
-def _polydata(V, F):
-    import pyvista as pv
-
-    return pv.PolyData(np.asarray(V, np.float64), np.hstack([np.full((len(F), 1), 3), F]).ravel())
-
-
-def _faces_of(mesh) -> np.ndarray:
-    return np.asarray(mesh.faces).reshape(-1, 4)[:, 1:].astype(np.int64)
-
-
-def _largest_component(V, F):
-    import igl
-
-    F = np.ascontiguousarray(F, dtype=np.int64)
-    _, comp = igl.facet_components(F)
-    comp = np.asarray(comp).ravel()
-    big = np.bincount(comp).argmax()
-    F = F[comp == big]
-    used, inv = np.unique(F, return_inverse=True)
-    return np.ascontiguousarray(np.asarray(V, np.float64)[used]), inv.reshape(F.shape).astype(np.int64)
 
 
 def _pieces(template, TF):
@@ -71,7 +50,7 @@ def _inside_mask(TV, pieces, origin, h, shape):
     ref = pv.ImageData(dimensions=tuple(int(x) for x in shape), spacing=(h, h, h), origin=tuple(float(x) for x in origin))
     mask = np.zeros(int(np.prod(shape)), bool)
     for F in pieces:
-        vm = _polydata(TV, F).voxelize_binary_mask(reference_volume=ref)
+        vm = to_polydata(TV, F).voxelize_binary_mask(reference_volume=ref)
         mask |= np.asarray(vm.point_data[vm.point_data.keys()[0]]) > 0
     return mask.reshape(tuple(shape[::-1])).transpose(2, 1, 0)  # VTK order is x fastest
 
@@ -91,20 +70,13 @@ def _signed_distance(TV, TF, mask, origin, h, lo, hi):
     return phi
 
 
-def _self_intersections(V, F) -> np.ndarray:
-    """``(k, 2)`` pairs of intersecting faces (libigl's CGAL detector)."""
-    import igl.copyleft.cgal as cgal
-
-    return np.asarray(cgal.remesh_self_intersections(V, F, detect_only=True)[2]).reshape(-1, 2)
-
-
 def _surface_at(phi, level, origin, h):
     from skimage.measure import marching_cubes
 
     verts, faces, _, _ = marching_cubes(phi, level=level, spacing=(h, h, h), allow_degenerate=False, method="lewiner")
     V = verts + origin
     F = faces.astype(np.int64)
-    return _largest_component(V, F)
+    return largest_component(V, F)
 
 
 def union_surface(
@@ -134,8 +106,6 @@ def union_surface(
         clean surface comes out.
     """
     import igl
-
-    from ..template.checks import check_surface
 
     if hasattr(template, "vertices") and hasattr(template, "faces"):
         TV, TF = template.vertices, template.faces
@@ -168,26 +138,25 @@ def union_surface(
         phi = _signed_distance(TV, TF, mask, origin, h, margin - 2.0, margin + 2.0)
         V, F = _surface_at(phi, margin, origin, h)
         if smooth_iterations:
-            mesh = _polydata(V, F).smooth_taubin(n_iter=smooth_iterations, pass_band=pass_band, boundary_smoothing=False)
+            mesh = to_polydata(V, F).smooth_taubin(n_iter=smooth_iterations, pass_band=pass_band, boundary_smoothing=False)
             Vs = np.asarray(mesh.points, np.float64)
-            if len(_self_intersections(Vs, F)) == 0:  # smoothing can push the sheets of a narrow gap together
+            if len(self_intersecting_pairs(Vs, F)) == 0:  # smoothing can push the sheets of a narrow gap together
                 V = Vs
             else:
                 log.info("union surface: smoothing made the surface self-intersect; keeping the marching-cubes surface")
         if target_vertices and len(V) > target_vertices:
             args = (np.asfortranarray(V), np.asfortranarray(F.astype(np.int32)), int(2 * target_vertices - 4))
             U, G, _, _ = igl.decimate(*args)
-            U, G = _largest_component(U, G)
-            if len(_self_intersections(U, G)):
+            U, G = largest_component(U, G)
+            if len(self_intersecting_pairs(U, G)):
                 # redo, refusing edge collapses that make the surface self-intersect (narrow gaps; slower)
                 U, G, _, _ = igl.decimate(*args, block_intersections=True)
-                U, G = _largest_component(U, G)
+                U, G = largest_component(U, G)
             V, F = U, G
-        vol = float(np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum() / 6)
-        if vol < 0:
+        if signed_volume(V, F) < 0:
             F = np.ascontiguousarray(F[:, ::-1])
         check_surface(V, F, name="union surface", genus=None, components=1)
-        bad = _self_intersections(V, F)
+        bad = self_intersecting_pairs(V, F)
         if len(bad):
             raise MeshError(
                 f"union surface: {len(bad)} pairs of faces intersect (e.g. {bad[:3].tolist()}); "

@@ -149,16 +149,16 @@ def cap_candidates(labels, affine, region: int, patch_angle: float = 25.0, min_r
     from scipy.sparse.csgraph import connected_components
 
     from .build import structure_surface
-    from .caps import _edge_adjacency, _face_normals, _vertex_incidence
+    from ..geometry import face_adjacency, face_normals, vertex_face_incidence
 
     A = np.asarray(affine, np.float64)
     h = float(np.linalg.norm(A[:3, :3], axis=0).max())
     V, F = structure_surface(labels == region, A, target_vertices=None, smooth_iterations=smooth_iterations,
                              mask_sigma=mask_sigma, name=f"structure {region} ({STRUCTURES.get(region, '?')})")
-    N, area = _face_normals(V, F)
+    N, area = face_normals(V, F)
     C = V[F].mean(1)
-    adj = _edge_adjacency(F)
-    inc = _vertex_incidence(F, len(V)).tocsc()
+    adj = face_adjacency(F)
+    inc = vertex_face_incidence(F, len(V)).tocsc()
     m = _neighbourhood_normals(C, N, area, flat_radius * h)
     flat = np.linalg.norm(m, axis=1)
     facing_bg = _label_at(labels, A, C + N * h) == 0

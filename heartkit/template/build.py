@@ -28,9 +28,10 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import InputError, MeshError
-from ..frames import Cube, voxel_to_world, world_to_grid
-from ..labels import STRUCTURES, normalize_labels
-from .checks import check_surface, signed_volume, surface_report
+from ..frames import Cube, world_to_grid
+from ..geometry import (check_surface, largest_component, mask_isosurface, polydata_arrays, remove_unreferenced,
+                        signed_volume, surface_report, to_polydata)
+from ..labels import STRUCTURES, VARIANTS, normalize_labels
 from .core import Template
 
 log = get_logger(__name__)
@@ -39,7 +40,6 @@ log = get_logger(__name__)
 DEFAULT_TARGET_VERTICES = 800
 #: windowed-sinc iterations, per structure and again on the assembled mesh
 DEFAULT_SMOOTH_ITERATIONS = 50
-VARIANTS = ("wh", "mmwhs")
 
 __all__ = [
     "DEFAULT_TARGET_VERTICES",
@@ -50,38 +50,14 @@ __all__ = [
 ]
 
 
-def _polydata(V, F):
-    import pyvista as pv
-
-    return pv.PolyData(np.asarray(V, np.float64), np.hstack([np.full((len(F), 1), 3), np.asarray(F, np.int64)]).ravel())
-
-
-def _arrays(mesh):
-    return np.asarray(mesh.points, np.float64), np.asarray(mesh.faces).reshape(-1, 4)[:, 1:].astype(np.int64)
-
-
 def _smooth(V, F, iterations: int, pass_band: float):
     if iterations <= 0:
         return V
-    m = _polydata(V, F).smooth_taubin(
+    m = to_polydata(V, F).smooth_taubin(
         n_iter=int(iterations), pass_band=pass_band, boundary_smoothing=True,
         feature_smoothing=False, non_manifold_smoothing=False, normalize_coordinates=True,
     )
     return np.asarray(m.points, np.float64)
-
-
-def _largest_component_mesh(V, F):
-    import igl
-
-    ncomp, fc = igl.facet_components(F)
-    if ncomp <= 1:
-        return V, F
-    keep = np.bincount(fc).argmax()
-    F = F[fc == keep]
-    used = np.unique(F)
-    new = -np.ones(len(V), np.int64)
-    new[used] = np.arange(len(used))
-    return V[used], new[F]
 
 
 def _closed_ok(V, F, genus: int = 0) -> bool:
@@ -95,22 +71,18 @@ def _decimate(V, F, target: int, name: str, genus: int = 0):
 
     n = len(V)
     while n < 1.2 * target:  # too coarse: refine first (loop subdivision keeps it closed and smooth)
-        m = _polydata(V, F).subdivide(1, "loop")
-        V, F = _arrays(m)
+        m = to_polydata(V, F).subdivide(1, "loop")
+        V, F = polydata_arrays(m)
         n = len(V)
     target_faces = 2 * target - 4 + 4 * genus
     red = 1.0 - target_faces / len(F)
-    m = _polydata(V, F).decimate(red, volume_preservation=True)
-    V2, F2 = _arrays(m)
+    m = to_polydata(V, F).decimate(red, volume_preservation=True)
+    V2, F2 = polydata_arrays(m)
     if _closed_ok(V2, F2, genus) and abs(len(V2) - target) <= 0.05 * target:
         return V2, F2
     log.info("%s: vtkQuadricDecimation gave %d vertices or a broken surface; using libigl qslim", name, len(V2))
     out = igl.qslim(np.asfortranarray(V), np.asfortranarray(F, dtype=np.int32), int(target_faces))
-    V3, F3 = np.asarray(out[0], np.float64), np.asarray(out[1], np.int64)
-    used = np.unique(F3)
-    new = -np.ones(len(V3), np.int64)
-    new[used] = np.arange(len(used))
-    return V3[used], new[F3]
+    return remove_unreferenced(out[0], out[1])
 
 
 def structure_surface(
@@ -141,7 +113,6 @@ def structure_surface(
         InputError if the mask is empty; MeshError if no closed genus-0 surface results.
     """
     from scipy import ndimage
-    from skimage import measure
 
     m = np.asarray(mask, bool)
     if not m.any():
@@ -151,25 +122,12 @@ def structure_surface(
         sizes = np.bincount(lab.ravel())
         sizes[0] = 0
         m = lab == sizes.argmax()
-    idx = np.argwhere(m)
-    pad = 3
-    lo = idx.min(0) - pad
-    hi = idx.max(0) + pad + 1
-    # crop with zero padding beyond the volume: a structure cut by the border closes with a flat end
-    sub = np.zeros(tuple(hi - lo), np.float32)
-    src_lo = np.maximum(lo, 0)
-    src_hi = np.minimum(hi, m.shape)
-    sub[tuple(slice(a - l, b - l) for a, b, l in zip(src_lo, src_hi, lo))] = m[tuple(slice(a, b) for a, b in zip(src_lo, src_hi))]
-    if mask_sigma > 0:
-        sub = ndimage.gaussian_filter(sub, mask_sigma)
-    if sub.max() <= 0.5:
-        raise MeshError(f"labels: {name} is too thin to give a surface after smoothing the mask (sigma {mask_sigma} voxels)")
-    v, f, _, _ = measure.marching_cubes(sub, 0.5, allow_degenerate=False)
-    V = voxel_to_world(v + lo, affine)
-    F = f.astype(np.int64)
-    V, F = _largest_component_mesh(V, F)
-    m0 = _polydata(V, F).clean()
-    V, F = _arrays(m0)
+    # zero padding beyond the volume: a structure cut by the border closes with a flat end
+    V, F = mask_isosurface(m, affine, margin=3, clamp=False, sigma=mask_sigma, min_peak=0.5, orient=False,
+                           name=f"labels: {name}")
+    V, F = largest_component(V, F)
+    m0 = to_polydata(V, F).clean()
+    V, F = polydata_arrays(m0)
     if signed_volume(V, F) < 0:
         F = F[:, ::-1].copy()
     V = _smooth(V, F, smooth_iterations, pass_band)

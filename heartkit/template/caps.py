@@ -34,6 +34,7 @@ import numpy as np
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MissingFileError
 from ..frames import original01_to_world, world_to_grid
+from ..geometry import face_adjacency, face_normals, face_rings, plane_distance
 from ..labels import LABELS, STRUCTURES
 from .core import Template
 
@@ -155,41 +156,8 @@ def read_cap_centers(path) -> list[dict]:
 
 
 def planarity(points) -> float:
-    """Mean distance of ``points`` (``(m, 3)``, any frame) to their least-squares plane (same units)."""
-    P = np.asarray(points, np.float64)
-    if len(P) < 3:
-        return 0.0
-    Q = P - P.mean(0)
-    n = np.linalg.svd(Q, full_matrices=False)[2][-1]
-    return float(np.abs(Q @ n).mean())
-
-
-def _face_normals(V, F):
-    c = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    a = np.linalg.norm(c, axis=1)
-    return c / np.maximum(a, 1e-300)[:, None], 0.5 * a
-
-
-def _edge_adjacency(F):
-    """Sparse ``(f, f)`` face adjacency through shared edges."""
-    import scipy.sparse as sp
-
-    f = len(F)
-    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    fid = np.tile(np.arange(f), 3)
-    order = np.lexsort((e[:, 1], e[:, 0]))
-    e, fid = e[order], fid[order]
-    same = np.all(e[1:] == e[:-1], axis=1)
-    a, b = fid[:-1][same], fid[1:][same]
-    A = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(f, f))
-    return (A + A.T).tocsr()
-
-
-def _vertex_incidence(F, n):
-    import scipy.sparse as sp
-
-    f = len(F)
-    return sp.csr_matrix((np.ones(3 * f), (np.repeat(np.arange(f), 3), F.ravel())), shape=(f, n))
+    """Mean distance of ``points`` (``(m, 3)``, any frame) to their least-squares plane (same units); 0 below 3 points."""
+    return plane_distance(points) if len(np.asarray(points)) >= 3 else 0.0
 
 
 def grow_caps(vertices, faces, face_region, caps, max_angle: float = 60.0, wall_rings: int = 4,
@@ -233,10 +201,9 @@ def grow_caps(vertices, faces, face_region, caps, max_angle: float = 60.0, wall_
     fr = np.asarray(face_region).astype(np.int64)
     if fr.shape != (len(F),):
         raise InputError(f"face_region: expected shape ({len(F)},), got {fr.shape}")
-    N, area = _face_normals(V, F)
+    N, area = face_normals(V, F)
     FC = V[F].mean(1)
-    adj = _edge_adjacency(F)
-    inc = _vertex_incidence(F, len(V))
+    adj = face_adjacency(F)
     cap_id = np.zeros(len(F), np.int32)
     wall_id = np.zeros(len(F), np.int32)
     cos_t = np.cos(np.radians(max_angle))
@@ -316,17 +283,9 @@ def grow_caps(vertices, faces, face_region, caps, max_angle: float = 60.0, wall_
             p0 = (FC[capf] * area[capf, None]).sum(0) / max(area[capf].sum(), 1e-300)
         cap_id[capf] = k
         # wall rings: faces sharing a vertex with the previous ring, same region, not a cap or another wall
-        front = capf
-        nwall = 0
-        for _ in range(int(wall_rings)):
-            vs = np.unique(F[front])
-            touch = np.unique(inc[:, vs].tocsc().indices) if len(vs) else np.zeros(0, np.int64)
-            touch = touch[(fr[touch] == r) & (cap_id[touch] == 0) & (wall_id[touch] == 0)]
-            if len(touch) == 0:
-                break
-            wall_id[touch] = k
-            nwall += len(touch)
-            front = touch
+        ring = face_rings(F, capf, int(wall_rings), candidates=(fr == r) & (cap_id == 0) & (wall_id == 0))
+        wall_id[ring > 0] = k
+        nwall = int((ring > 0).sum())
         a = area[capf]
         cn = (N[capf] * a[:, None]).sum(0)
         cn /= max(np.linalg.norm(cn), 1e-300)
@@ -441,7 +400,7 @@ def cap_report(template: Template) -> list[dict]:
     """
     V = template.world_vertices() if template.cube is not None else template.vertices
     units = "mm" if template.cube is not None else "grid"
-    N, area = _face_normals(V, template.faces)
+    N, area = face_normals(V, template.faces)
     out = []
     for k in sorted(int(x) for x in np.unique(template.cap_id) if x > 0):
         for r in sorted(int(x) for x in np.unique(template.face_region[template.cap_id == k])):

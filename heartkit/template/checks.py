@@ -1,16 +1,14 @@
-"""Surface checks: closed, manifold, consistently and outward oriented, genus.
+"""Template checks: every structure closed, manifold, consistently and outward oriented, of its genus.
 
-Reusable on any triangle mesh (a template structure, a union surface, a
-predicted mesh). :func:`surface_report` measures, :func:`check_surface` raises
-a :class:`~heartkit.errors.MeshError` that says which edges or vertices are at
-fault and what to do about it.
+The mesh-level checks live in :mod:`heartkit.geometry.topology` (:func:`surface_report`,
+:func:`check_surface`, re-exported here); :func:`check_template` runs them per structure.
 """
 
 from __future__ import annotations
 
-import numpy as np
 
-from ..errors import InputError, MeshError
+from ..errors import MeshError
+from ..geometry import check_surface, edge_counts, signed_volume, surface_report
 
 __all__ = [
     "edge_counts",
@@ -19,145 +17,6 @@ __all__ = [
     "check_surface",
     "check_template",
 ]
-
-
-def _faces(faces, name: str = "faces") -> np.ndarray:
-    F = np.asarray(faces)
-    if F.ndim != 2 or F.shape[1] != 3 or not np.issubdtype(F.dtype, np.integer):
-        raise InputError(f"{name}: expected an (f, 3) integer triangle array, got {F.shape} {F.dtype}")
-    return F.astype(np.int64, copy=False)
-
-
-def edge_counts(faces):
-    """Undirected and directed edge multiplicities of a triangle mesh.
-
-    Args:
-        faces: ``(f, 3)`` int triangle vertex ids.
-    Returns:
-        ``(edges, count, directed_max)``: ``edges`` ``(e, 2)`` int64 sorted vertex
-        pairs, ``count`` ``(e,)`` how many faces use each edge, ``directed_max``
-        ``(e,)`` how often the commonest of its two directions occurs (1 on a
-        consistently oriented manifold).
-    """
-    F = _faces(faces)
-    d = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    und = np.sort(d, axis=1)
-    forward = d[:, 0] < d[:, 1]
-    edges, inv, count = np.unique(und, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
-    fwd = np.bincount(inv, weights=forward, minlength=len(edges))
-    directed_max = np.maximum(fwd, count - fwd).astype(np.int64)
-    return edges, count, directed_max
-
-
-def signed_volume(vertices, faces) -> float:
-    """Signed enclosed volume (divergence theorem); positive when normals point outward.
-
-    Args:
-        vertices: ``(n, 3)`` float, any frame (the result is in that frame's units cubed).
-        faces: ``(f, 3)`` int.
-    """
-    V = np.asarray(vertices, dtype=np.float64)
-    F = _faces(faces)
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
-
-
-def surface_report(vertices, faces) -> dict:
-    """Topology and orientation facts of a triangle mesh.
-
-    Args:
-        vertices: ``(n, 3)`` float, any frame.
-        faces: ``(f, 3)`` int (unused vertices are ignored).
-    Returns:
-        dict with ``n_vertices`` (used), ``n_faces``, ``n_edges``, ``components``,
-        ``boundary_edges`` / ``nonmanifold_edges`` / ``misoriented_edges``
-        (``(m, 2)`` vertex pairs), ``nonmanifold_vertices`` (ids), ``closed``,
-        ``manifold``, ``oriented``, ``euler`` (V - E + F), ``genus`` (per
-        component average, valid when closed), ``volume`` (signed), ``outward``.
-    """
-    import igl
-
-    V = np.asarray(vertices, dtype=np.float64)
-    F = _faces(faces)
-    if len(F) == 0:
-        raise MeshError("faces: the mesh has no triangles")
-    used = np.unique(F)
-    edges, count, dmax = edge_counts(F)
-    boundary = edges[count == 1]
-    nonman = edges[count > 2]
-    misor = edges[(count == 2) & (dmax > 1)]
-    vm = np.asarray(igl.is_vertex_manifold(F)).ravel().astype(bool)
-    nonman_v = np.array([v for v in used if v < len(vm) and not vm[v]], np.int64)
-    ncomp = int(np.unique(np.asarray(igl.vertex_components(F)).ravel()[used]).size)
-    euler = int(len(used) - len(edges) + len(F))
-    vol = signed_volume(V, F)
-    closed = len(boundary) == 0
-    manifold = len(nonman) == 0 and len(nonman_v) == 0
-    return {
-        "n_vertices": int(len(used)),
-        "n_faces": int(len(F)),
-        "n_edges": int(len(edges)),
-        "components": ncomp,
-        "boundary_edges": boundary,
-        "nonmanifold_edges": nonman,
-        "misoriented_edges": misor,
-        "nonmanifold_vertices": nonman_v,
-        "closed": bool(closed),
-        "manifold": bool(manifold),
-        "oriented": bool(len(misor) == 0),
-        "euler": euler,
-        "genus": (2 * ncomp - euler) / (2 * ncomp) if closed else None,
-        "volume": vol,
-        "outward": bool(vol > 0),
-    }
-
-
-def _few(a, k: int = 5) -> str:
-    a = np.asarray(a)
-    s = ", ".join(str(tuple(int(x) for x in np.atleast_1d(r))) if a.ndim > 1 else str(int(r)) for r in a[:k])
-    return s + (" ..." if len(a) > k else "")
-
-
-def check_surface(vertices, faces, name: str = "surface", genus: int | None = 0, components: int | None = 1) -> dict:
-    """Raise :class:`MeshError` unless the mesh is closed, manifold, consistently and outward oriented.
-
-    Args:
-        vertices: ``(n, 3)`` float, any frame.
-        faces: ``(f, 3)`` int.
-        name: what the mesh is, for the message (e.g. ``"structure 2 (LA)"``).
-        genus: expected genus per component (``None``: do not check).
-        components: expected number of connected components (``None``: do not check).
-    Returns:
-        the :func:`surface_report` dict.
-    """
-    r = surface_report(vertices, faces)
-    if not r["closed"]:
-        raise MeshError(
-            f"{name}: not closed, {len(r['boundary_edges'])} boundary edges (vertex pairs {_few(r['boundary_edges'])}); "
-            "fill the holes (e.g. pyvista fill_holes) or rebuild it from a label volume"
-        )
-    if not r["manifold"]:
-        raise MeshError(
-            f"{name}: not manifold, {len(r['nonmanifold_edges'])} edges shared by more than two faces "
-            f"({_few(r['nonmanifold_edges'])}) and {len(r['nonmanifold_vertices'])} pinched vertices "
-            f"({_few(r['nonmanifold_vertices'])}); smooth the label mask or rebuild with fewer decimation steps"
-        )
-    if not r["oriented"]:
-        raise MeshError(
-            f"{name}: faces are not consistently oriented at {len(r['misoriented_edges'])} edges "
-            f"({_few(r['misoriented_edges'])}); reorient it (igl.bfs_orient)"
-        )
-    if components is not None and r["components"] != components:
-        raise MeshError(f"{name}: expected {components} connected component(s), found {r['components']}; keep the largest")
-    if genus is not None and r["genus"] != genus:
-        raise MeshError(
-            f"{name}: genus {r['genus']:g}, expected {genus} (Euler characteristic {r['euler']}); "
-            "a handle or tunnel in the label mask: close it morphologically or smooth the mask more"
-        )
-    if not r["outward"]:
-        raise MeshError(f"{name}: normals point inward (signed volume {r['volume']:.4g} < 0); flip the faces")
-    return r
 
 
 def check_template(template, genus: int | dict | None = 0) -> dict:

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import FileFormatError, InputError
 from ..frames import Cube, grid_to_world
+from ..geometry import int_cell_array, polydata_arrays, region_ids
 
 
 @dataclass
@@ -132,8 +133,7 @@ def template_from_polydata(mesh, name: str = "template", source: str = "mesh") -
 
     if not mesh.is_all_triangles:
         mesh = mesh.triangulate()
-    pts = np.asarray(mesh.points, dtype=np.float64)
-    faces = np.asarray(mesh.faces).reshape(-1, 4)[:, 1:].astype(np.int64)
+    pts, faces = polydata_arrays(mesh)
     fd = mesh.field_data
     frame = str(fd["heartkit_frame"][0]) if "heartkit_frame" in fd else "original01"
     cube = None
@@ -147,19 +147,11 @@ def template_from_polydata(mesh, name: str = "template", source: str = "mesh") -
         verts = world_to_grid(pts, cube)
     else:
         verts = 2.0 * pts - 1.0
-    if "RegionId" in mesh.point_data:
-        region = np.rint(np.asarray(mesh.point_data["RegionId"])).astype(np.int32)
-        face_region = region[faces[:, 0]]
-    elif "RegionId" in mesh.cell_data:
-        face_region = np.rint(np.asarray(mesh.cell_data["RegionId"])).astype(np.int32)
-        region = np.zeros(len(pts), np.int32)
-        region[faces.ravel()] = np.repeat(face_region, 3)
-    else:
+    ids = region_ids(mesh, faces)
+    if ids is None:
         raise FileFormatError(f"{source}: no RegionId array (point or cell)")
-    if "RegionId" in mesh.cell_data:
-        face_region = np.rint(np.asarray(mesh.cell_data["RegionId"])).astype(np.int32)
-    cap = np.rint(np.asarray(mesh.cell_data["Face_ID"])).astype(np.int32) if "Face_ID" in mesh.cell_data else np.zeros(len(faces), np.int32)
-    wall = np.rint(np.asarray(mesh.cell_data["Side_ID"])).astype(np.int32) if "Side_ID" in mesh.cell_data else np.zeros(len(faces), np.int32)
+    region, face_region = ids
+    cap, wall = int_cell_array(mesh, "Face_ID"), int_cell_array(mesh, "Side_ID")
     caps = json.loads(str(fd["heartkit_caps"][0])) if "heartkit_caps" in fd else []
     nm = str(fd["heartkit_name"][0]) if "heartkit_name" in fd else name
     t = Template(verts, faces, region, face_region, cap, wall, cube, caps, nm)
@@ -185,3 +177,24 @@ def write_template(path, template: Template) -> None:
     from ..io.mesh import write_mesh
 
     write_mesh(path, template.to_polydata("grid"))
+
+
+def read_any_template(path):
+    """Read a template ``.vtp``, or any surface mesh in a template frame, as a Template.
+
+    A mesh without ``RegionId`` (the original's ``lv_template.vtp``) gets region 0
+    everywhere, and cap ids from SimVascular's ``ModelFaceID`` (1 = wall -> 0,
+    k > 1 -> cap k - 1) where present. Frames as :func:`read_template`
+    (no ``heartkit_frame`` field: the original's ``[0, 1]`` frame, mapped by ``2 x - 1``).
+    """
+    from pathlib import Path
+
+    from ..io.mesh import read_mesh
+
+    mesh = read_mesh(path)
+    if "RegionId" not in mesh.point_data and "RegionId" not in mesh.cell_data:
+        mesh = mesh.copy()
+        mesh.point_data["RegionId"] = np.zeros(mesh.n_points, np.int32)
+        if "Face_ID" not in mesh.cell_data and "ModelFaceID" in mesh.cell_data:
+            mesh.cell_data["Face_ID"] = np.maximum(np.rint(np.asarray(mesh.cell_data["ModelFaceID"])).astype(np.int32) - 1, 0)
+    return template_from_polydata(mesh, name=Path(path).stem, source=str(path))

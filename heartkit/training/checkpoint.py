@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..errors import FileFormatError, MismatchError, MissingFileError
+from ..errors import FileFormatError, MismatchError
+from ..nn.checkpoint import read_checkpoint
 
 __all__ = ["FORMAT", "rng_state", "set_rng_state", "save_training_checkpoint", "read_checkpoint", "load_training_checkpoint"]
 
@@ -92,24 +93,6 @@ def save_training_checkpoint(path, model, optimizer, scheduler, state: dict, con
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
     return Path(path)
-
-
-def read_checkpoint(path) -> dict:
-    """``torch.load(path, weights_only=True)`` onto the CPU, with clear errors.
-
-    Raises:
-        MissingFileError: no such file. FileFormatError: truncated, corrupt or not a checkpoint.
-    """
-    path = Path(path)
-    if not path.exists():
-        raise MissingFileError(f"{path}: no such checkpoint")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # truncated zip, garbage, pickled objects refused by weights_only ...
-        raise FileFormatError(f"{path}: not a readable checkpoint, it may be truncated or corrupt ({type(e).__name__}: {e})") from None
-    if not isinstance(payload, dict) or "state_dict" not in payload:
-        raise FileFormatError(f"{path}: not a heartkit checkpoint (no state_dict)")
-    return payload
 
 
 def load_training_checkpoint(path, space_hash: str | None = None) -> dict:

@@ -154,27 +154,10 @@ def resolve_config(cfg) -> dict:
 
 
 def _resolve_loss(d) -> dict:
-    d = dict(d or {})
-    try:
-        from .. import losses
-    except ImportError:
-        return d
-    LC = getattr(losses, "LossConfig", None)
-    if LC is None:  # the losses package is not built yet
-        return d
-    if hasattr(LC, "from_dict"):
-        lc = LC.from_dict(d)
-    else:
-        try:
-            lc = LC(**d)
-        except TypeError as e:
-            raise InputError(f"loss: {e}") from None
-    if hasattr(lc, "to_dict"):
-        return lc.to_dict()
-    import dataclasses
-    import json
+    """The ``loss`` section, checked and completed by :class:`heartkit.losses.LossConfig`."""
+    from ..losses import LossConfig
 
-    return json.loads(json.dumps(dataclasses.asdict(lc)))
+    return LossConfig.from_dict(dict(d or {})).to_dict()
 
 
 def save_config(cfg: dict, path) -> Path:

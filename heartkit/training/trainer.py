@@ -12,6 +12,11 @@ Fine-tuning (``train.init``, ``heartkit train --init CKPT``): a new run starts f
 model's weights (:mod:`heartkit.training.finetune`); optimiser, schedule and step count start fresh,
 and the validation loss of those weights is measured once before the first step (``init_val``).
 
+The run is put together from small parts: :mod:`.build` (data, model, optimiser),
+:class:`~heartkit.training.state.RunState` (where the loop stands, saved in checkpoints),
+:class:`~heartkit.training.monitor.Monitor` (best value, early stopping) and :mod:`.runlog`
+(``log.csv``, ``loss_curve.png``); :class:`TrainingRun` runs the loop.
+
 Run folder (written by rank 0 only, every file atomically): ``config.yaml``
 (resolved), ``last.pt`` (every epoch, and every ``train.checkpoint_every`` steps),
 ``best.pt`` (best monitored value), ``log.csv``, ``loss_curve.png``, ``summary.json``.
@@ -19,7 +24,6 @@ Run folder (written by rank 0 only, every file atomically): ``config.yaml``
 
 from __future__ import annotations
 
-import inspect
 import math
 import os
 import time
@@ -29,21 +33,22 @@ import numpy as np
 import torch
 
 from .._log import get_logger, progress
-from ..errors import HeartkitError, InputError, MismatchError, OutputExistsError
+from ..errors import InputError, MismatchError, OutputExistsError
 from . import ddp
+from .build import (build_data, build_model, build_optimizer, configure_torch, default_loss, dice_fn, seed_everything,
+                    to_device)
 from .checkpoint import load_training_checkpoint, save_training_checkpoint, set_rng_state
 from .config import resolve_config, save_config
+from .monitor import Monitor, TrainingError
+from .runlog import bar_terms, plot_losses, write_log
 from .schedule import make_scheduler
+from .state import RunState
 
 log = get_logger(__name__)
 
-__all__ = ["train", "TrainingError", "step_seed"]
+__all__ = ["train", "TrainingError", "TrainingRun", "step_seed"]
 
 LAST, BEST = "last.pt", "best.pt"
-
-
-class TrainingError(HeartkitError, ArithmeticError):
-    """Training cannot go on (the loss became NaN or infinite)."""
 
 
 def step_seed(seed: int, *keys: int) -> int:
@@ -51,202 +56,38 @@ def step_seed(seed: int, *keys: int) -> int:
     return int(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, *[int(k) for k in keys]]).generate_state(1, np.uint64)[0] >> 1)
 
 
-def _seed_everything(seed: int) -> None:
-    import random
+class TrainingRun:
+    """One training run: its parts (built in ``__init__``), its state, and the loop (:meth:`run`)."""
 
-    random.seed(seed)
-    np.random.seed(seed & 0xFFFFFFFF)
-    torch.manual_seed(seed)
-
-
-def _configure_torch(t: dict, info: ddp.DistInfo) -> int:
-    threads = max(1, int(t["num_threads"]) // max(1, info.local_world))
-    torch.set_num_threads(threads)
-    if t["deterministic"]:
-        os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
-        torch.use_deterministic_algorithms(True, warn_only=True)
-        torch.backends.cudnn.benchmark = False
-        torch.backends.cudnn.deterministic = True
-    return threads
-
-
-def _to_device(batch: dict, dev: torch.device) -> dict:
-    out = dict(batch)
-    for k in ("image", "occupancy"):
-        out[k] = batch[k].to(dev, non_blocking=True)
-    for k in ("gt_points", "gt_normals", "gt_region"):
-        out[k] = [x.to(dev, non_blocking=True) for x in batch[k]]
-    return out
-
-
-def _default_model(model_cfg: dict, space, device):
-    from ..nn import HeartDeformNet, ModelConfig
-
-    return HeartDeformNet(ModelConfig.from_dict(model_cfg), space, device=device)
-
-
-def _default_loss(loss_cfg: dict, space, device):
-    from .. import losses
-
-    LC = losses.LossConfig
-    lcfg = LC.from_dict(loss_cfg) if hasattr(LC, "from_dict") else LC(**loss_cfg)
-    topo = losses.MeshTopology.from_template(space.template)
-    if hasattr(topo, "to"):
-        topo = topo.to(device)
-
-    def loss_fn(out, batch):
-        return losses.total_loss(out, batch, topo, lcfg)
-
-    return loss_fn
-
-
-def _call_model(model, image, with_seg: bool | None):
-    m = model.module if hasattr(model, "module") else model
-    if with_seg is not None and "with_seg" in inspect.signature(m.forward).parameters:
-        return model(image, with_seg=with_seg)
-    return model(image)
-
-
-def _dice_fn():
-    """``(S_grid [n,3], faces, region, sample) -> whole-heart Dice`` on the sample's cube grid, or ``None``."""
-    try:
-        from ..metrics import dice, mesh_to_labels
-    except ImportError:
-        log.warning("heartkit.metrics is not available: no validation Dice")
-        return None
-    from ..frames import Cube, grid_to_world
-
-    def fn(S, faces, region, sample) -> float:
-        cube = Cube.from_dict(sample["cube"])
-        vw = grid_to_world(S, cube)
-        lab = sample["labels"].numpy() if torch.is_tensor(sample["labels"]) else np.asarray(sample["labels"])
-        pred = mesh_to_labels(vw, faces, region, lab.shape, cube.affine)
-        return float(dice(pred, lab)["WH"])
-
-    return fn
-
-
-def _bar_terms(loss: float, terms: dict) -> dict:
-    """The few terms worth watching in the progress bar (all of them go to log.csv)."""
-    last = max((k.split("/")[0] for k in terms if k.startswith("b") and "/" in k), default=None)
-    keep = {"loss": loss}
-    for k in ("seg", f"{last}/point_S", f"{last}/normal_S", f"{last}/coplanar"):
-        if k in terms:
-            keep[k.split("/")[-1]] = terms[k]
-    return {k: f"{v:.3g}" for k, v in keep.items()}
-
-
-def _write_log(history: list[dict], out: Path) -> None:
-    import csv
-    import io
-
-    from ..io.atomic import atomic_write_bytes
-
-    cols: list[str] = []
-    for row in history:
-        cols += [k for k in row if k not in cols]
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=cols, restval="")
-    w.writeheader()
-    for row in history:
-        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    atomic_write_bytes(out / "log.csv", buf.getvalue().encode())
-
-
-def _plot(history: list[dict], out: Path) -> None:
-    # a bare Figure (no pyplot) renders without touching the session's backend
-    from matplotlib.figure import Figure
-
-    from ..io.atomic import atomic_path
-
-    ep = [r["epoch"] for r in history]
-    fig = Figure(figsize=(6.4, 4.0), dpi=100)
-    ax = fig.add_subplot(1, 1, 1)
-    for key, style in (("train_loss", "-o"), ("val_loss", "-s")):
-        ys = [r.get(key, float("nan")) for r in history]
-        if any(np.isfinite(ys)):
-            ax.plot(ep, ys, style, ms=3, label=key.replace("_", " "))
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("loss")
-    if all(np.isfinite(r.get("train_loss", np.nan)) and r.get("train_loss", 0) > 0 for r in history):
-        ax.set_yscale("log")
-    ax.grid(alpha=0.3)
-    dice = [r.get("val_dice_wh", float("nan")) for r in history]
-    if any(np.isfinite(dice)):
-        ax2 = ax.twinx()
-        ax2.plot(ep, dice, "-^", color="tab:green", ms=3, label="val Dice WH (S)")
-        ax2.set_ylabel("whole-heart Dice")
-        ax2.set_ylim(0, 1)
-        ax2.legend(loc="center right")
-    ax.legend(loc="upper right")
-    fig.tight_layout()
-    with atomic_path(out / "loss_curve.png", suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-
-
-class _Run:
     def __init__(self, cfg: dict, out: Path, info: ddp.DistInfo, model_fn, loss_fn, stop_after_steps, init=None):
-        from torch.utils.data import DistributedSampler
-
-        from ..data import CaseDataset
         from ..space import DeformationSpace
 
         self.cfg, self.out, self.info = cfg, out, info
-        d, t = cfg["data"], cfg["train"]
-        self.t = t
-        self.threads = _configure_torch(t, info)
+        t = self.t = cfg["train"]
+        self.threads = configure_torch(t, info)
         self.seed = int(t["seed"])
         self.stop_after_steps = stop_after_steps
         self.space = DeformationSpace.load(cfg["space"])
         self.space_hash = self.space.hash()
-        common = dict(size=d["size"], modality=d["modality"], cache_dir=d["cache_dir"], image_name=d["image_name"],
-                      label_name=d["label_name"], truth_name=d["truth_name"], max_points=d["max_points"], fit=d["fit"])
-        aug = cfg["augment"] if cfg["augment"].get("enabled", True) else None
-        self.train_ds = CaseDataset(d["train"], augment=aug, seed=self.seed, **common)
-        self.val_ds = CaseDataset(d["val"], augment=None, seed=self.seed, **common) if d["val"] else None
-        self.sampler = DistributedSampler(self.train_ds, num_replicas=info.world, rank=info.rank, shuffle=True,
-                                          seed=self.seed, drop_last=False)
-        _seed_everything(self.seed)
-        self.model = (model_fn or _default_model)(cfg["model"], self.space, info.device)
-        self.model.to(info.device)
-        if init:  # fine-tuning: checked before the run folder is touched
-            from .finetune import load_init
-
-            load_init(self.model, init, self.space_hash, cfg["model"])
-        self.channels_last = bool(t.get("channels_last")) and info.device.type == "cpu"
-        if self.channels_last:  # oneDNN's 3D convolutions (and their backward) are much faster channels-last on CPU
-            self.model.to(memory_format=torch.channels_last_3d)
-        self.loss_fn = loss_fn or _default_loss(cfg["loss"], self.space, info.device)
-        if info.distributed:
-            from torch.nn.parallel import DistributedDataParallel as DDP
-
-            self.net = DDP(self.model, device_ids=[info.device.index] if info.device.type == "cuda" else None,
-                           broadcast_buffers=False, find_unused_parameters=bool(t["find_unused_parameters"]))
-        else:
-            self.net = self.model
-        o = cfg["optim"]
-        self.opt = torch.optim.Adam(self.model.parameters(), lr=float(o["lr"]), betas=tuple(o["betas"]),
-                                    weight_decay=float(o["weight_decay"]))
-        s = cfg["scheduler"]
-        self.monitor = t["monitor"] if (self.val_ds is not None or t["monitor"] == "train_loss") else "train_loss"
-        if self.monitor != t["monitor"]:
-            log.warning("train.monitor: %s needs data.val; monitoring train_loss instead", t["monitor"])
-        if self.monitor == "val_dice" and not t["val_dice"]:
-            raise InputError("train.monitor: val_dice needs train.val_dice: true")
-        self.mode = "max" if self.monitor == "val_dice" else "min"
+        self.train_ds, self.val_ds, self.sampler = build_data(cfg, self.seed, info)
+        seed_everything(self.seed)
+        self.model, self.net, self.channels_last = build_model(cfg, self.space, info, model_fn, init)
+        self.loss_fn = loss_fn or default_loss(cfg["loss"], self.space, info.device)
+        self.opt = build_optimizer(cfg, self.model)
+        self.monitor = Monitor(t["monitor"], self.val_ds is not None, bool(t["val_dice"]),
+                               cfg["scheduler"]["threshold"], t["early_stopping"])
         per_epoch = math.ceil(len(self.sampler) / int(t["batch_size"]))
-        self.sched = make_scheduler(self.opt, s, t, self.mode, per_epoch)
-        self.dice = _dice_fn() if t["val_dice"] else None
+        self.sched = make_scheduler(self.opt, cfg["scheduler"], t, self.monitor.mode, per_epoch)
+        self.dice = dice_fn() if t["val_dice"] else None
         tpl = self.space.template
         self.faces, self.vregion = tpl.faces, tpl.region
-        self.state = {"epoch": 0, "batch": 0, "step": 0, "history": [], "best": None, "best_epoch": None,
-                      "bad_epochs": 0, "sums": {}, "n": 0, "step_time": 0.0, "data_time": 0.0, "elapsed": 0.0,
-                      "finished": False, "stopped_early": False, "world": info.world, "init_val": None}
+        self.state = RunState(world=info.world)
 
     # ---------------------------------------------------------------- checkpoints
     def save(self, name: str = LAST) -> None:
         if self.info.is_main:
-            save_training_checkpoint(self.out / name, self.model, self.opt, self.sched, self.state, self.cfg, self.space_hash)
+            save_training_checkpoint(self.out / name, self.model, self.opt, self.sched, self.state.to_dict(), self.cfg,
+                                     self.space_hash)
 
     def restore(self, path: Path) -> None:
         payload = load_training_checkpoint(path, self.space_hash)
@@ -261,13 +102,12 @@ class _Run:
         if tr["state"].get("world", self.info.world) != self.info.world and tr["state"].get("batch", 0):
             log.warning("%s: saved mid-epoch by %d processes, resumed by %d: this epoch's sample order changes",
                         path, tr["state"]["world"], self.info.world)
-        self.state.update(tr["state"])
-        self.state["world"] = self.info.world
-        st, t = self.state, self.t
+        st = self.state = RunState.from_dict({**self.state.to_dict(), **tr["state"], "world": self.info.world})
+        t = self.t
         # a finished run can be extended (more epochs or steps): decide again with this config
-        st["finished"] = bool(st["stopped_early"]) or st["epoch"] >= int(t["epochs"]) or bool(
-            t["max_steps"] and st["step"] >= int(t["max_steps"])) or bool(
-            t.get("max_minutes") and st["elapsed"] >= float(t["max_minutes"]) * 60.0)
+        st.finished = bool(st.stopped_early) or st.epoch >= int(t["epochs"]) or bool(
+            t["max_steps"] and st.step >= int(t["max_steps"])) or bool(
+            t.get("max_minutes") and st.elapsed >= float(t["max_minutes"]) * 60.0)
         old, diff = tr["config"], []
         # train.init only matters when a run starts: keep the value the run started with
         self.cfg["train"]["init"] = (old.get("train") or {}).get("init")
@@ -279,7 +119,7 @@ class _Run:
                 diff.append(sec)
         if diff:
             log.warning("%s: resuming with a changed config (%s); the run will not match an uninterrupted one", path, ", ".join(diff))
-        log.info("resumed from %s at epoch %d, batch %d, step %d", path, self.state["epoch"], self.state["batch"], self.state["step"])
+        log.info("resumed from %s at epoch %d, batch %d, step %d", path, st.epoch, st.batch, st.step)
 
     # ---------------------------------------------------------------- steps
     def _image(self, batch: dict) -> torch.Tensor:
@@ -287,17 +127,18 @@ class _Run:
         return x.contiguous(memory_format=torch.channels_last_3d) if self.channels_last else x
 
     def _step(self, batch: dict) -> tuple[float, dict]:
+        st = self.state
         self.net.train()
-        torch.manual_seed(step_seed(self.seed, 1, self.state["step"], self.info.rank))
-        self.sched.before_step(self.state["step"], self.state["elapsed"])
-        out = _call_model(self.net, self._image(batch), None)
+        torch.manual_seed(step_seed(self.seed, 1, st.step, self.info.rank))
+        self.sched.before_step(st.step, st.elapsed)
+        out = self.net(self._image(batch))
         loss, terms = self.loss_fn(out, batch)
         finite = bool(torch.isfinite(loss).item())
         if self.info.distributed:
             finite = ddp.all_reduce_sums([0.0 if finite else 1.0], self.info)[0] == 0.0
         if not finite:
             raise TrainingError(
-                f"training: the loss became {float(loss)} at epoch {self.state['epoch'] + 1}, step {self.state['step'] + 1} "
+                f"training: the loss became {float(loss)} at epoch {st.epoch + 1}, step {st.step + 1} "
                 f"(terms {terms}); lower optim.lr or check the data")
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -309,19 +150,19 @@ class _Run:
 
     @torch.no_grad()
     def validate(self) -> dict:
+        """Mean loss terms (and whole-heart Dice) over the validation set, reduced over ranks."""
         if self.val_ds is None:
             return {}
         self.model.eval()
         from ..data import collate
 
-        has_seg = getattr(getattr(self.model, "config", None), "seg_head", False)
+        has_seg = bool(getattr(getattr(self.model, "config", None), "seg_head", False))
         sums: dict[str, float] = {}
         n = 0
-        idx = range(self.info.rank, len(self.val_ds), self.info.world)
-        for i in idx:
+        for i in range(self.info.rank, len(self.val_ds), self.info.world):
             sample = self.val_ds[i]
-            batch = _to_device(collate([sample]), self.info.device)
-            out = _call_model(self.model, self._image(batch), True if has_seg else None)
+            batch = to_device(collate([sample]), self.info.device)
+            out = self.model(self._image(batch), with_seg=True) if has_seg else self.model(self._image(batch))
             loss, terms = self.loss_fn(out, batch)
             vals = {"val_loss": float(loss), **{f"val_{k}": float(v) for k, v in terms.items()}}
             if self.dice is not None:
@@ -335,119 +176,107 @@ class _Run:
         count = max(tot[-1], 1.0)
         return {k: v / count for k, v in zip(keys, tot[:-1])}
 
-    # ---------------------------------------------------------------- loop
-    def _end_epoch(self, n_batches: int) -> bool:
-        """Epoch-end bookkeeping; returns True when training should stop."""
-        st, t = self.state, self.t
-        keys = sorted(st["sums"])
-        tot = ddp.all_reduce_sums([st["sums"][k] for k in keys] + [st["n"], st["step_time"], st["data_time"]], self.info)
+    # ---------------------------------------------------------------- epoch end
+    def _epoch_row(self) -> dict:
+        """The epoch's log row: train means reduced over ranks, validation, learning rate, timings."""
+        st = self.state
+        keys = sorted(st.sums)
+        tot = ddp.all_reduce_sums([st.sums[k] for k in keys] + [st.n, st.step_time, st.data_time], self.info)
         n = max(tot[len(keys)], 1.0)
         train = {f"train_{k}": v / n for k, v in zip(keys, tot[: len(keys)])}
         val = self.validate()
-        row = {"epoch": st["epoch"] + 1, "step": st["step"], "lr": float(self.opt.param_groups[0]["lr"]),
-               "seconds": round(st["elapsed"], 3), "step_seconds": tot[len(keys) + 1] / n, "data_seconds": tot[len(keys) + 2] / n,
-               **train, **val}
-        key = {"val_dice": "val_dice_wh"}.get(self.monitor, self.monitor)
-        if key not in row:
-            raise TrainingError(f"train.monitor: {self.monitor!r} ({key}) is not in the epoch's log row")
-        value = row[key]
-        if value is None or not math.isfinite(value):
-            value = float("inf") if self.mode == "min" else float("-inf")
-        self.sched.epoch_end(value)
-        thr = float(self.cfg["scheduler"]["threshold"])  # the same relative threshold as the LR schedule
-        if st["best"] is None or not math.isfinite(st["best"]):
-            better = math.isfinite(value) or st["best"] is None
-        elif self.mode == "min":
-            better = value < st["best"] - abs(st["best"]) * thr
-        else:
-            better = value > st["best"] + abs(st["best"]) * thr
-        if better:
-            st["best"], st["best_epoch"], st["bad_epochs"] = value, st["epoch"] + 1, 0
-        else:
-            st["bad_epochs"] += 1
-        st["history"].append(row)
-        st["epoch"] += 1
-        st["batch"], st["sums"], st["n"], st["step_time"], st["data_time"] = 0, {}, 0, 0.0, 0.0
+        return {"epoch": st.epoch + 1, "step": st.step, "lr": float(self.opt.param_groups[0]["lr"]),
+                "seconds": round(st.elapsed, 3), "step_seconds": tot[len(keys) + 1] / n,
+                "data_seconds": tot[len(keys) + 2] / n, **train, **val}
+
+    def _should_stop(self) -> bool:
+        st, t = self.state, self.t
         stop = False
-        if t["early_stopping"] and st["bad_epochs"] >= int(t["early_stopping"]):
-            st["stopped_early"], stop = True, True
-            log.info("early stopping after epoch %d: no %s improvement for %d epochs", st["epoch"], self.monitor, st["bad_epochs"])
-        if t["max_steps"] and st["step"] >= int(t["max_steps"]):
+        if self.monitor.should_stop(st):
+            st.stopped_early, stop = True, True
+            log.info("early stopping after epoch %d: no %s improvement for %d epochs", st.epoch, self.monitor.name,
+                     st.bad_epochs)
+        if t["max_steps"] and st.step >= int(t["max_steps"]):
             stop = True
         if self._out_of_time():
-            log.info("stopping after epoch %d: the %.1f-minute budget (train.max_minutes) is spent", st["epoch"], float(t["max_minutes"]))
+            log.info("stopping after epoch %d: the %.1f-minute budget (train.max_minutes) is spent", st.epoch,
+                     float(t["max_minutes"]))
             stop = True
-        if st["epoch"] >= int(t["epochs"]):
-            stop = True
-        st["finished"] = stop
+        return stop or st.epoch >= int(t["epochs"])
+
+    def _end_epoch(self) -> bool:
+        """Log row, schedule, best value, stopping, checkpoints and run log; True when training should stop."""
+        st = self.state
+        row = self._epoch_row()
+        value = self.monitor.value(row)
+        self.sched.epoch_end(value)
+        better = self.monitor.update(value, st)
+        st.next_epoch(row)
+        st.finished = self._should_stop()
         self.save(LAST)
         if better:
             self.save(BEST)
         if self.info.is_main:
-            _write_log(st["history"], self.out)
-            _plot(st["history"], self.out)
+            write_log(st.history, self.out)
+            plot_losses(st.history, self.out)
             main = ("lr", "train_loss", "val_loss", "val_dice_wh", "step_seconds")
-            log.info("epoch %d/%d: %s", row["epoch"], int(t["epochs"]), ", ".join(f"{k} {row[k]:.4g}" for k in main if k in row))
-        return stop
+            log.info("epoch %d/%d: %s", row["epoch"], int(self.t["epochs"]),
+                     ", ".join(f"{k} {row[k]:.4g}" for k in main if k in row))
+        return st.finished
 
-    def run(self) -> dict:
+    # ---------------------------------------------------------------- loop
+    def _batches(self, epoch: int) -> list[list[int]]:
+        self.train_ds.set_epoch(epoch)
+        self.sampler.set_epoch(epoch)
+        order = list(self.sampler)
+        bs = int(self.t["batch_size"])
+        return [order[i: i + bs] for i in range(0, len(order), bs)]
+
+    def _fetcher(self, batches: list[list[int]]):
         from ..data import collate
 
+        nw = int(self.cfg["data"]["num_workers"] or 0)
+        if nw > 0:
+            from torch.utils.data import DataLoader
+
+            loader = iter(DataLoader(self.train_ds, batch_sampler=batches[self.state.batch:], collate_fn=collate,
+                                     num_workers=nw))
+            return lambda b: next(loader)
+        return lambda b: collate([self.train_ds[i] for i in batches[b]])
+
+    def run(self) -> dict:
         st, t, info = self.state, self.t, self.info
-        bs = int(t["batch_size"])
         E = int(t["epochs"])
         interrupted = False
-        while not st["finished"] and st["epoch"] < E:
-            e = st["epoch"]
-            self.train_ds.set_epoch(e)
-            self.sampler.set_epoch(e)
-            order = list(self.sampler)
-            batches = [order[i: i + bs] for i in range(0, len(order), bs)]
-            bar = progress(total=len(batches), initial=st["batch"], desc=f"epoch {e + 1}/{E}", leave=False,
+        while not st.finished and st.epoch < E:
+            batches = self._batches(st.epoch)
+            fetch = self._fetcher(batches)
+            bar = progress(total=len(batches), initial=st.batch, desc=f"epoch {st.epoch + 1}/{E}", leave=False,
                            disable=(not info.is_main) or os.environ.get("HEARTKIT_NO_PROGRESS") == "1")
-            stop = False
-            nw = int(self.cfg["data"]["num_workers"] or 0)
-            if nw > 0:
-                from torch.utils.data import DataLoader
-
-                loader = iter(DataLoader(self.train_ds, batch_sampler=batches[st["batch"]:], collate_fn=collate, num_workers=nw))
-                fetch = lambda b: next(loader)  # noqa: E731
-            else:
-                fetch = lambda b: collate([self.train_ds[i] for i in batches[b]])  # noqa: E731
             try:
-                for b in range(st["batch"], len(batches)):
+                for b in range(st.batch, len(batches)):
                     t0 = time.perf_counter()
-                    batch = _to_device(fetch(b), info.device)
+                    batch = to_device(fetch(b), info.device)
                     t1 = time.perf_counter()
                     loss, terms = self._step(batch)
-                    t2 = time.perf_counter()
-                    for k, v in {"loss": loss, **terms}.items():
-                        st["sums"][k] = st["sums"].get(k, 0.0) + v
-                    st["n"] += 1
-                    st["step"] += 1
-                    st["batch"] = b + 1
-                    st["step_time"] += t2 - t1
-                    st["data_time"] += t1 - t0
-                    st["elapsed"] += t2 - t0
+                    st.add_step(loss, terms, time.perf_counter() - t1, t1 - t0, b)
                     bar.update(1)
-                    bar.set_postfix(_bar_terms(loss, terms), refresh=False)
-                    if t["checkpoint_every"] and st["step"] % int(t["checkpoint_every"]) == 0:
+                    bar.set_postfix(bar_terms(loss, terms), refresh=False)
+                    if t["checkpoint_every"] and st.step % int(t["checkpoint_every"]) == 0:
                         self.save(LAST)
-                    if self.stop_after_steps and st["step"] >= self.stop_after_steps:
+                    if self.stop_after_steps and st.step >= self.stop_after_steps:
                         self.save(LAST)
                         interrupted = True
                         break
-                    if t["max_steps"] and st["step"] >= int(t["max_steps"]):
-                        break
-                    if self._out_of_time():
+                    if (t["max_steps"] and st.step >= int(t["max_steps"])) or self._out_of_time():
                         break
             finally:
                 bar.close()
             if interrupted:
                 break
             t0 = time.perf_counter()
-            stop = self._end_epoch(len(batches))
-            st["elapsed"] += time.perf_counter() - t0
+            stop = self._end_epoch()
+            st.elapsed += time.perf_counter() - t0
             if stop:
                 break
         return self.summary(interrupted)
@@ -458,32 +287,32 @@ class _Run:
         if not m:
             return False
         if self.info.world > 1:  # one clock, rank 0's: the budget and the cosine schedule's rate agree on every rank
-            self.state["elapsed"] = float(ddp.broadcast_object(self.state["elapsed"], self.info))
-        return self.state["elapsed"] >= float(m) * 60.0
+            self.state.elapsed = float(ddp.broadcast_object(self.state.elapsed, self.info))
+        return self.state.elapsed >= float(m) * 60.0
 
     def summary(self, interrupted: bool) -> dict:
         st = self.state
         fp = ddp.param_fingerprint(self.model)
         fps = ddp.gather_objects(fp, self.info)
-        last = st["history"][-1] if st["history"] else {}
-        rows = len(st["history"])
+        last = st.history[-1] if st.history else {}
+        rows = len(st.history)
         s = {
             "run": str(self.out),
-            "epochs": st["epoch"],
-            "steps": st["step"],
-            "monitor": self.monitor,
-            "best_value": st["best"],
-            "best_epoch": st["best_epoch"],
+            "epochs": st.epoch,
+            "steps": st.step,
+            "monitor": self.monitor.name,
+            "best_value": st.best,
+            "best_epoch": st.best_epoch,
             "final": last,
-            "stopped_early": st["stopped_early"],
+            "stopped_early": st.stopped_early,
             "interrupted": interrupted,
-            "seconds": round(st["elapsed"], 3),
-            "step_seconds_mean": float(np.mean([r["step_seconds"] for r in st["history"]])) if rows else None,
+            "seconds": round(st.elapsed, 3),
+            "step_seconds_mean": float(np.mean([r["step_seconds"] for r in st.history])) if rows else None,
             "checkpoint": str(self.out / BEST),
             "last_checkpoint": str(self.out / LAST),
             "space": self.cfg["space"],
             "init": self.t.get("init"),
-            "init_val": st.get("init_val"),
+            "init_val": st.init_val,
             "space_hash": self.space_hash,
             "device": str(self.info.device),
             "world_size": self.info.world,
@@ -541,7 +370,7 @@ def train(config, out_dir, resume: bool = False, *, init=None, model_fn=None, lo
             raise OutputExistsError(f"{out}: already holds a training run (pass --resume to continue it, or choose another --out)")
         start = None if (resume and has_run) else cfg["train"]["init"]
         # reads the space and the init checkpoint, checks the data: fails before any write
-        run = _Run(cfg, out, info, model_fn, loss_fn, stop_after_steps, init=start)
+        run = TrainingRun(cfg, out, info, model_fn, loss_fn, stop_after_steps, init=start)
         if info.is_main:
             out.mkdir(parents=True, exist_ok=True)
         if resume and has_run:
@@ -551,10 +380,10 @@ def train(config, out_dir, resume: bool = False, *, init=None, model_fn=None, lo
         if info.is_main:
             save_config(cfg, out / "config.yaml")
         if start and run.val_ds is not None:
-            run.state["init_val"] = run.validate()
-            log.info("initial weights (%s): %s", start, ", ".join(f"{k} {v:.4g}" for k, v in run.state["init_val"].items()
+            run.state.init_val = run.validate()
+            log.info("initial weights (%s): %s", start, ", ".join(f"{k} {v:.4g}" for k, v in run.state.init_val.items()
                                                                    if k in ("val_loss", "val_dice_wh")))
-        if run.state["finished"]:
+        if run.state.finished:
             log.info("%s: this run already finished", out)
         return run.run()
     finally:

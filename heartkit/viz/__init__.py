@@ -6,9 +6,11 @@
   structure (``RegionId``) or any array; :func:`show` -- interactive (trame) in a live JupyterLab,
   a static PNG otherwise.
 * :mod:`.explorer`: the handle-deformation explorer.
+* :mod:`.figures`: :func:`show_figure` -- show a matplotlib figure inline (a PNG) and close it.
 """
 
 from .explorer import ControlBasis, HandleExplorer, deformation_spread, explore_handles, live_frontend
+from .figures import show_figure
 from .render import STRUCTURE_COLORS, VIEWS, render_meshes, save_render, show, structure_plotter
 from .slices import PLANES, label_cmap, save_slices, slice_figure
 
@@ -28,4 +30,5 @@ __all__ = [
     "ControlBasis",
     "deformation_spread",
     "live_frontend",
+    "show_figure",
 ]

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._log import fast_mode, get_logger
+from ..geometry import deformation_spread
 from ..errors import InputError, MismatchError
 
 log = get_logger(__name__)
@@ -82,20 +83,6 @@ class ControlBasis:
         return self.weights.shape[1]
 
 
-def _ffd_rest(obj) -> np.ndarray | None:
-    """The ``(c, 3)`` control rest positions of an FFD-like object, whatever it calls them."""
-    for attr in ("control_points", "controls", "rest_controls", "rest", "P0", "lattice_points"):
-        v = getattr(obj, attr, None)
-        if v is None or callable(v):
-            continue
-        a = np.asarray(v, dtype=np.float64)
-        if a.ndim == 2 and a.shape[1] == 3:
-            return a
-        if a.ndim == 4 and a.shape[-1] == 3:  # a (l, m, n, 3) lattice
-            return a.reshape(-1, 3)
-    return None
-
-
 def as_bases(spaces, template=None) -> dict[str, ControlBasis]:
     """Turn space-like objects into named :class:`ControlBasis` objects.
 
@@ -104,11 +91,10 @@ def as_bases(spaces, template=None) -> dict[str, ControlBasis]:
             a :class:`ControlBasis`; a :class:`~heartkit.space.DeformationSpace`
             (every handle set becomes its own entry ``"name (c)"`` unless it has one;
             a swapped space's ``handle_points`` are used as rest positions);
-            a ``(DeformationSpace, count)`` pair; or an FFD-like object with a dense
-            ``weights`` ``(n, c)`` array and its control rest positions
-            (``control_points`` / ``controls`` / ``rest``, ``(c, 3)`` grid frame).
-        template: the template the rows of W refer to; used to take handle rest
-            positions of a space given without one.
+            a ``(DeformationSpace, count)`` pair; or any object with ``counts`` and
+            ``basis(count)`` returning a :class:`heartkit.space.basis.LinearBasis`
+            (:class:`~heartkit.space.FreeFormDeformation` does).
+        template: unused (kept for callers that pass it; a space knows its template).
     Returns:
         ``{name: ControlBasis}`` in the given order.
     """
@@ -140,81 +126,19 @@ def _to_bases(name: str, obj, template) -> list[ControlBasis]:
     count = None
     if isinstance(obj, tuple) and len(obj) == 2:
         obj, count = obj
-    handles = getattr(obj, "handles", None)
-    if isinstance(handles, dict) and isinstance(getattr(obj, "weights", None), dict):
-        tv = getattr(getattr(obj, "template", None), "vertices", None)
-        tv = np.asarray(tv if tv is not None else template.vertices, dtype=np.float64)
-        counts = [int(count)] if count is not None else sorted(handles)
-        for c in counts:
-            if c not in handles:
-                raise InputError(f"spaces[{name!r}]: no {c}-handle set (has {sorted(handles)})")
-        k = getattr(obj, "k", None)
-        kind = "biharmonic" if k is not None else "linear"
-        moved_points = getattr(obj, "handle_points", None) or {}
-        res = []
-        for c in counts:
-            label = name if len(counts) == 1 else f"{name} ({c})"
-            h = np.asarray(handles[c], dtype=np.int64)
-            if c in moved_points:  # a swapped space: handle ids refer to the source template
-                res.append(ControlBasis(label, obj.weights[c], moved_points[c], None, kind))
-            else:
-                res.append(ControlBasis(label, obj.weights[c], tv[h], h, kind))
-        return res
-    W = getattr(obj, "weights", None)
-    if W is not None and not isinstance(W, dict):
-        rest = _ffd_rest(obj)
-        if rest is None:
-            raise InputError(f"spaces[{name!r}]: has weights but no control rest positions "
-                             "(expected an attribute control_points, controls or rest of shape (c, 3))")
-        return [ControlBasis(name, np.asarray(W), rest, None, "ffd")]
-    raise InputError(f"spaces[{name!r}]: not a deformation space (a DeformationSpace, an FFD with weights "
-                     f"and control points, or a ControlBasis), got {type(obj).__name__}")
-
-
-# --------------------------------------------------------------------------- analysis
-def deformation_spread(rest, deformed, center, faces=None, threshold: float = 0.05) -> dict:
-    """How far a deformation's displacement reaches from where it was applied.
-
-    Args:
-        rest: ``(n, 3)`` float rest vertex positions (any frame, e.g. grid or world mm).
-        deformed: ``(n, 3)`` float deformed positions, same frame.
-        center: ``(3,)`` the point the deformation was applied at (same frame).
-        faces: optional ``(f, 3)`` int triangles, for the edge-gradient measure.
-        threshold: a vertex counts as moved when ``|u| > threshold * peak``.
-    Returns:
-        dict of floats, lengths in the input's units:
-        ``peak`` (max ``|u|``), ``at_center`` (``|u|`` at the vertex nearest ``center``),
-        ``mean_distance`` (displacement-weighted mean distance from ``center``:
-        ``sum |u_i| d_i / sum |u_i|``), ``r_half`` (95th percentile distance from
-        ``center`` of vertices with ``|u| >= peak / 2``), ``moved_fraction``
-        (fraction of vertices with ``|u| > threshold * peak``), and with ``faces``
-        ``max_gradient`` (max over edges of ``|u_i - u_j| / |x_i - x_j|``, unitless:
-        how sharply the displacement changes).
-    """
-    X = np.asarray(rest, dtype=np.float64)
-    Y = np.asarray(deformed, dtype=np.float64)
-    if X.ndim != 2 or X.shape[1] != 3 or Y.shape != X.shape:
-        raise InputError(f"deformed: expected the shape of rest {X.shape}, got {Y.shape}")
-    c = np.asarray(center, dtype=np.float64).reshape(3)
-    u = Y - X
-    mag = np.linalg.norm(u, axis=1)
-    d = np.linalg.norm(X - c, axis=1)
-    peak = float(mag.max()) if len(mag) else 0.0
-    out = {"peak": peak, "at_center": float(mag[np.argmin(d)])}
-    if peak <= 0:
-        out.update(mean_distance=0.0, r_half=0.0, moved_fraction=0.0)
-    else:
-        out["mean_distance"] = float((mag * d).sum() / mag.sum())
-        out["r_half"] = float(np.percentile(d[mag >= 0.5 * peak], 95))
-        out["moved_fraction"] = float((mag > threshold * peak).mean())
-    if faces is not None:
-        F = np.asarray(faces, dtype=np.int64)
-        e = np.unique(np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0)
-        le = np.linalg.norm(X[e[:, 0]] - X[e[:, 1]], axis=1)
-        du = np.linalg.norm(u[e[:, 0]] - u[e[:, 1]], axis=1)
-        ok = le > 0
-        out["max_gradient"] = float((du[ok] / le[ok]).max()) if ok.any() else 0.0
-    return out
+    if not (callable(getattr(obj, "basis", None)) and hasattr(obj, "counts")):
+        raise InputError(f"spaces[{name!r}]: not a deformation space (a DeformationSpace, a FreeFormDeformation, any "
+                         f"object with counts and basis(count), or a ControlBasis), got {type(obj).__name__}")
+    counts = [int(count)] if count is not None else list(obj.counts)
+    for c in counts:
+        if c not in obj.counts:
+            raise InputError(f"spaces[{name!r}]: no {c}-handle set (has {list(obj.counts)})")
+    res = []
+    for c in counts:
+        b = obj.basis(c)
+        label = name if len(counts) == 1 else f"{name} ({c})"
+        res.append(ControlBasis(label, b.weights, b.rest, b.handle_ids, b.kind))
+    return res
 
 
 # --------------------------------------------------------------------------- front end

@@ -1,28 +1,16 @@
 """Helpers for the training tests: a tiny cohort, a tiny deformation space, a tiny config.
 
-(No tests here.) The real ``heartkit.space.build_space`` and ``heartkit.losses`` are used; should
-either be missing, minimal stand-ins take over (a normalised Gaussian W, a Chamfer loss).
+(No tests here.) The real ``heartkit.space.build_space`` and ``heartkit.losses`` are used.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-import torch
 
-import test_data_helpers as H
+import _data_helpers as H
 
 COUNTS = (12, 12, 24)
-
-
-def _fps(V: np.ndarray, c: int) -> np.ndarray:
-    ids = [0]
-    d = np.linalg.norm(V - V[0], axis=1)
-    for _ in range(c - 1):
-        ids.append(int(d.argmax()))
-        d = np.minimum(d, np.linalg.norm(V - V[ids[-1]], axis=1))
-    return np.array(ids, np.int64)
 
 
 _SPACES: dict = {}
@@ -37,61 +25,16 @@ def tiny_space(path, counts=COUNTS, target_vertices=90):
     if key in _SPACES:
         _SPACES[key].save(path)
         return _SPACES[key]
-    from heartkit.space import DeformationSpace
+    from heartkit.space import build_space
     from heartkit.template import build_template
 
     lab = H.case_labels()
     A = H.case_affine()
     tpl = build_template(lab, A, target_vertices=target_vertices, structures=[2, 3], smooth_iterations=10, name="tiny")
-    try:
-        from heartkit.space import build_space  # the real thing, once built
-
-        space = build_space(tpl, list(counts), k=2, tet_vertices=800, resolution=32, union_vertices=500)
-    except ImportError:
-        V = tpl.vertices
-        handles, weights = {}, {}
-        for c in counts:
-            h = _fps(V, c)
-            d2 = ((V[:, None, :] - V[h][None]) ** 2).sum(-1)
-            W = np.exp(-d2 / (2 * 0.15**2))
-            W /= W.sum(1, keepdims=True)
-            W[h] = np.eye(c)
-            handles[c], weights[c] = h, W
-        space = DeformationSpace(tpl, handles, weights, k=2, meta={"standin": True})
+    space = build_space(tpl, list(counts), k=2, tet_vertices=800, resolution=32, union_vertices=500)
     space.save(path)
     _SPACES[key] = space
     return space
-
-
-def chamfer_loss(out, batch):
-    """Stand-in loss: symmetric Chamfer of S and V to the GT points + BCE of the occupancy."""
-    total = 0.0
-    terms = {}
-    for b, blk in enumerate(out["blocks"]):
-        for key in ("S", "V"):
-            P = blk[key]
-            acc = 0.0
-            for i, g in enumerate(batch["gt_points"]):
-                d = torch.cdist(P[i], g) ** 2
-                acc = acc + d.min(1).values.mean() + d.min(0).values.mean()
-            acc = acc / len(batch["gt_points"])
-            terms[f"b{b}_{key}"] = float(acc)
-            total = total + (2.0 if b == len(out["blocks"]) - 1 else 1.0) * 0.5 * acc
-    if out.get("seg"):
-        seg = torch.nn.functional.binary_cross_entropy_with_logits(out["seg"][0], batch["occupancy"])
-        terms["seg"] = float(seg)
-        total = total + 0.1 * seg
-    return total, terms
-
-
-def loss_fn_or_none():
-    """None (use heartkit.losses) when the real losses exist, else the stand-in."""
-    try:
-        from heartkit.losses import total_loss  # noqa: F401
-
-        return None
-    except ImportError:
-        return chamfer_loss
 
 
 TINY_MODEL = {
@@ -136,7 +79,7 @@ def initial_fingerprint(cfg: dict, space_path) -> str:
     from heartkit.space import DeformationSpace
     from heartkit.training import resolve_config
     from heartkit.training.ddp import param_fingerprint
-    from heartkit.training.trainer import _seed_everything
+    from heartkit.training.build import seed_everything as _seed_everything
 
     r = resolve_config(cfg)
     _seed_everything(int(r["train"]["seed"]))

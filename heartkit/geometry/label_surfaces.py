@@ -1,4 +1,4 @@
-"""Ground-truth surfaces from a label volume, as the original does it.
+"""Surfaces of a label volume: one closed surface per structure, as the original makes its ground truth.
 
 Per structure: marching cubes (scikit-image) on the structure's binary mask,
 windowed-sinc smoothing (VTK's ``vtkWindowedSincPolyDataFilter``, which is
@@ -9,20 +9,22 @@ surfaces are appended into one ``PolyData`` with point and cell ``RegionId``.
 
 from __future__ import annotations
 
-
 import numpy as np
-from scipy import ndimage
 
-from ..errors import InputError
+from ..errors import InputError, MeshError
+from .isosurface import mask_isosurface
+from .polydata import to_polydata
+from .topology import is_closed_manifold
+from .volume import signed_volume
 from ..labels import STRUCTURES
 from .._log import get_logger
 
 log = get_logger(__name__)
 
-__all__ = ["label_surfaces", "structure_surface"]
+__all__ = ["label_surfaces", "mask_surface"]
 
 
-def structure_surface(mask: np.ndarray, affine: np.ndarray, n_iter: int = 30, pass_band: float = 0.05,
+def mask_surface(mask: np.ndarray, affine: np.ndarray, n_iter: int = 30, pass_band: float = 0.05,
                       reduction: float = 0.5, sigma: float = 0.5):
     """One closed, outward-oriented surface of a binary mask, in world mm.
 
@@ -36,28 +38,16 @@ def structure_surface(mask: np.ndarray, affine: np.ndarray, n_iter: int = 30, pa
     Returns:
         ``pyvista.PolyData`` (triangles, world mm, point ``Normals`` outward), or ``None`` for an empty mask.
     """
-    import pyvista as pv
-    from skimage.measure import marching_cubes
-
-    idx = np.argwhere(mask)
-    if len(idx) == 0:
+    if not np.any(mask):
         return None
-    lo = np.maximum(idx.min(0) - 1, 0)
-    hi = np.minimum(idx.max(0) + 2, mask.shape)
-    # one voxel of zero padding on every side: the surface is always closed
-    sub = np.pad(mask[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]].astype(np.float32), 2)
-    if sigma > 0:
-        blurred = ndimage.gaussian_filter(sub, sigma, mode="constant")
-        if blurred.max() > 0.55:  # a structure one voxel thin everywhere would vanish under the blur
-            sub = blurred
-        else:
-            log.debug("mask too thin for a %.1f-voxel blur; meshing it unblurred", sigma)
-    verts, faces, _n, _v = marching_cubes(sub, 0.5, allow_degenerate=False)
-    verts = verts + (lo - 2)  # back to the voxel frame of the full volume
-    A = np.asarray(affine, np.float64)
-    xyz = verts @ A[:3, :3].T + A[:3, 3]
-    f = np.hstack([np.full((len(faces), 1), 3, np.int64), faces.astype(np.int64)]).ravel()
-    mesh = pv.PolyData(xyz, f)
+    # one voxel of margin inside the volume, then two of zero padding: the surface is always closed
+    kw = dict(margin=1, clamp=True, pad=2, orient=False, name="mask")
+    try:
+        xyz, faces = mask_isosurface(mask, affine, sigma=sigma, min_peak=0.55, **kw)
+    except MeshError:  # a structure one voxel thin everywhere would vanish under the blur
+        log.debug("mask too thin for a %.1f-voxel blur; meshing it unblurred", sigma)
+        xyz, faces = mask_isosurface(mask, affine, **kw)
+    mesh = to_polydata(xyz, faces)
     mesh = mesh.connectivity("largest")
     mesh = mesh.clean()
     if n_iter > 0:
@@ -65,30 +55,16 @@ def structure_surface(mask: np.ndarray, affine: np.ndarray, n_iter: int = 30, pa
                                   boundary_smoothing=False, feature_smoothing=False)
     if reduction > 0:
         dec = mesh.decimate(reduction, volume_preservation=True)
-        if _closed_manifold(dec.regular_faces):  # quadric decimation can, rarely, pinch an edge
+        if is_closed_manifold(dec.regular_faces):  # quadric decimation can, rarely, pinch an edge
             mesh = dec
         else:
             log.debug("decimation broke the surface; keeping the undecimated one")
     # outward orientation: the enclosed signed volume must be positive
-    if _signed_volume(np.asarray(mesh.points), mesh.regular_faces) < 0:
+    if signed_volume(np.asarray(mesh.points), mesh.regular_faces) < 0:
         mesh = mesh.flip_faces() if hasattr(mesh, "flip_faces") else mesh.flip_normals()
     mesh = mesh.compute_normals(cell_normals=False, point_normals=True, split_vertices=False,
                                 consistent_normals=False, auto_orient_normals=False)
     return mesh
-
-
-def _closed_manifold(F: np.ndarray) -> bool:
-    """Every edge of the triangles ``F`` (f, 3) is shared by exactly two of them."""
-    if len(F) == 0:
-        return False
-    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    _, count = np.unique(e, axis=0, return_counts=True)
-    return bool(np.all(count == 2))
-
-
-def _signed_volume(V: np.ndarray, F: np.ndarray) -> float:
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
 def label_surfaces(labels: np.ndarray, affine: np.ndarray, structures=None, n_iter: int = 30,
@@ -100,7 +76,7 @@ def label_surfaces(labels: np.ndarray, affine: np.ndarray, structures=None, n_it
         affine: ``(4, 4)`` voxel -> world mm (RAS).
         structures: labels to mesh (default: all of 1..7 that are present).
         n_iter, pass_band: windowed-sinc smoothing.
-        reduction: quadric decimation after smoothing (see :func:`structure_surface`).
+        reduction: quadric decimation after smoothing (see :func:`mask_surface`).
     Returns:
         ``pyvista.PolyData`` in world mm with point and cell ``RegionId`` (int32),
         point ``Normals`` (outward) and ``field_data["heartkit_frame"] = "world"``. Points are
@@ -115,7 +91,7 @@ def label_surfaces(labels: np.ndarray, affine: np.ndarray, structures=None, n_it
     structures = sorted(STRUCTURES) if structures is None else list(structures)
     parts = []
     for l in structures:
-        m = structure_surface(labels == l, affine, n_iter=n_iter, pass_band=pass_band, reduction=reduction)
+        m = mask_surface(labels == l, affine, n_iter=n_iter, pass_band=pass_band, reduction=reduction)
         if m is None:
             log.debug("structure %d absent: no surface", l)
             continue

@@ -1,0 +1,205 @@
+"""The demo's stages: cohorts, space, training, prediction, evaluation (static, 4D, wide field)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from .._log import get_logger, progress
+from .plan import ROI_SEED_OFFSET, SPLITS, STATIC_TEST, VAL_SPLITS, DemoPlan
+
+log = get_logger(__name__)
+
+
+def make_cohorts(plan: DemoPlan, data: Path) -> dict[str, Path]:
+    """Write (or reuse) the demo's cohorts. Seeds never overlap between splits.
+
+    Every static cohort draws each subject's cardiac phase from its seed (``phase="random"``),
+    so training, validation and test cover the whole cycle; the 4D splits are 10-phase
+    (test) and 4-phase (validation) series.
+    """
+    from ..phantom.cohort import write_cohort
+
+    out = {}
+    for name, (modality, offset, crop, is4d) in SPLITS.items():
+        n = getattr(plan, name)
+        folder = data / name
+        if n <= 0:
+            continue
+        kw = dict(n=n, modality=modality, seed=plan.seed + offset, crop=crop, size=plan.size, variant="wh")
+        kw.update(phases=getattr(plan, f"{name}_phases")) if is4d else kw.update(phase="random")
+        if not (folder / "manifest.json").exists():
+            if folder.exists():
+                shutil.rmtree(folder)
+            log.info("demo: generating %s (%d subjects at %d^3)", name, n, plan.size)
+            write_cohort(folder, workers=2, **kw)
+        out[name] = folder
+    return out
+
+
+def demo_space(out: Path):
+    """The default whole-heart template's deformation space, saved with the run (``out/space.npz``)."""
+    from ..space import DeformationSpace
+    from ..space.defaults import default_space
+    from ..template.defaults import default_template
+
+    path = out / "space.npz"
+    tmpl = default_template("wh")
+    if path.exists():
+        try:
+            return DeformationSpace.load(path, template=tmpl), path
+        except Exception as e:  # stale file from another template: rebuild
+            log.warning("demo: %s unusable (%s); rebuilding", path, e)
+    sp = default_space("wh")
+    sp.save(path)
+    return sp, path
+
+
+def train_model(plan: DemoPlan, cohorts: dict, space_path: Path, run_dir: Path, minutes: float) -> dict:
+    from ..training import train
+
+    cfg = {
+        "data": {
+            "train": [str(cohorts[k]) for k in ("train_ct", "train_mr", "train_crop") if k in cohorts],
+            "val": [str(cohorts[k]) for k in VAL_SPLITS if k in cohorts] or None,
+            "size": plan.size,
+            "max_points": 3000,
+        },
+        "space": str(space_path),
+        "train": {"epochs": plan.max_epochs, "max_minutes": minutes, "early_stopping": None, "monitor": "val_dice",
+                  "seed": 0, "deterministic": False, "batch_size": plan.batch_size},
+        "model": {"dropout": plan.dropout},
+        "augment": {"elastic_prob": plan.elastic_prob, "crop_prob": plan.crop_prob},
+        "loss": {"cap_weight": 2.0},
+        "optim": {"lr": plan.lr},
+        "scheduler": {"kind": "cosine", "warmup_steps": plan.warmup_steps},
+    }
+    resume = (run_dir / "last.pt").exists()
+    return train(cfg, run_dir, resume=resume)
+
+
+def predict_tests(plan: DemoPlan, cohorts: dict, run_dir: Path, space, pred_dir: Path) -> dict:
+    """Predict every test case; returns ``{split: [seconds per volume]}``."""
+    from ..prediction import Predictor
+
+    pred = Predictor.from_checkpoint(run_dir / "best.pt", space=space)
+    times = {}
+    for split in STATIC_TEST:
+        if split not in cohorts:
+            continue
+        times[split] = []
+        cases = sorted(p for p in cohorts[split].iterdir() if (p / "image.nii.gz").exists())
+        for c in progress(cases, desc=f"predict {split}"):
+            p = pred.predict_file(c / "image.nii.gz")
+            p.write(pred_dir / split / c.name)
+            times[split].append(p.seconds)
+    if "test_4d" in cohorts:  # whole series, every phase with the same template (vertex ids follow the cycle)
+        times["test_4d"] = []
+        for series in sorted(p for p in cohorts["test_4d"].iterdir() if (p / "phase_00").is_dir()):
+            for t, p in enumerate(pred.predict_series(series)):
+                p.write(pred_dir / "test_4d" / series.name / f"phase_{t:02d}")
+                times["test_4d"].append(p.seconds)
+    return times
+
+
+
+
+def evaluate_roi(plan: DemoPlan, checkpoint: Path, space, fig_dir: Path) -> dict | None:
+    """``metrics["roi"]``: the same held-out subjects at 180 mm and at ``plan.roi_fov_mm`` (heart off-centre).
+
+    Each subject is rendered twice with its anatomy, pose and phase unchanged: on the 180 mm RAS grid
+    (``scanner=False``) at ``plan.size`` voxels, and over the wide field centred on the body at the same
+    voxel size. Both go through ``--roi auto`` (the committed localiser). Reported: whole-heart Dice of
+    the last block's S for each, the drop in points, and the localiser's centre error against the
+    labelled heart's centroid (mm) and its time.
+    """
+    from ..frames import voxel_to_world
+    from ..metrics.dice import dice
+    from ..metrics.voxelize import mesh_to_labels
+    from ..phantom import generate_subject
+    from ..phantom.params import random_phase
+    from ..prediction import Predictor
+
+    if plan.test_roi <= 0:
+        return None
+    pred = Predictor.from_checkpoint(checkpoint, space=space)
+    if pred.localiser is None:
+        log.warning("demo: no localiser (pretrained/localiser.pt); the wide-field test is skipped")
+        return None
+    wide_size = min(256, int(round(plan.size * plan.roi_fov_mm / 180.0)))
+    cases = []
+    for i in progress(range(plan.test_roi), desc="predict test_roi"):
+        seed = plan.seed + ROI_SEED_OFFSET + i
+        row = {"seed": seed}
+        for key, kw in (("180", dict(size=plan.size, scanner=False)),
+                        ("wide", dict(size=wide_size, scanner=False, fov_mm=plan.roi_fov_mm))):
+            s = generate_subject(seed, modality="ct", phase=random_phase(seed), **kw)
+            p = pred.predict_array(s.image, s.affine, "ct", name=f"seed {seed} ({key})")
+            m = p.mesh(-1, "S")
+            F = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
+            pl = mesh_to_labels(np.asarray(m.points), F, np.asarray(m.point_data["RegionId"]), s.labels.shape, s.affine)
+            heart = voxel_to_world(np.argwhere(s.labels > 0).mean(0, keepdims=True), s.affine)[0]
+            info = p.extra["roi"]
+            row[f"dice_{key}"] = float(dice(pl, s.labels)["WH"])
+            row[f"center_error_mm_{key}"] = float(np.linalg.norm(np.asarray(info["heart"]["center_mm"]) - heart))
+            row[f"localise_seconds_{key}"] = float(info["heart"]["seconds"])
+            row[f"read_{key}"] = info["read"]
+            if i == 0 and key == "wide":
+                from ..frames import Cube
+                from ..viz.slices import save_slices
+
+                c = Cube.from_dict(info["cube"])
+                half = c.extent / 2.0 + c.spacing / 2.0
+                b = np.asarray(info["heart"]["box_mm"]).reshape(2, 3)
+                idx = np.round(np.argwhere(s.labels > 0).mean(0))
+                save_slices(fig_dir / "roi_wide.png", s.image, pl, s.affine, index=idx, modality="ct",
+                            boxes=[(np.asarray(c.center) - half, np.asarray(c.center) + half, "tab:orange", "read"),
+                                   (b[0], b[1], "tab:cyan", "heart")],
+                            title=f"{plan.roi_fov_mm:.0f} mm field: the coarse pass's box and the cube read")
+        cases.append(row)
+    d180, dw = np.mean([r["dice_180"] for r in cases]), np.mean([r["dice_wide"] for r in cases])
+    return {"n": len(cases), "fov_mm": plan.roi_fov_mm, "dice_180": float(d180), "dice_wide": float(dw),
+            "dice_drop_pts": float(100 * (d180 - dw)),
+            "center_error_mm": float(np.mean([r["center_error_mm_wide"] for r in cases])),
+            "center_error_mm_max": float(np.max([r["center_error_mm_wide"] for r in cases])),
+            "localise_seconds": float(np.mean([r[f"localise_seconds_{k}"] for r in cases for k in ("180", "wide")])),
+            "cases": cases}
+
+
+def evaluate_static(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict:
+    from ..metrics.evaluate import evaluate_dirs, summary_dict, write_results
+
+    out = {}
+    for split in STATIC_TEST:
+        if split not in cohorts:
+            continue
+        rows = (evaluate_dirs(pred_dir / split, cohorts[split], blocks=(1, 2, 3), kinds=("S",))
+                + evaluate_dirs(pred_dir / split, cohorts[split], blocks=(3,), kinds=("V",)))
+        write_results(rows, eval_dir / split, overwrite=True)
+        out[split] = {"rows": rows, "summary": summary_dict(rows)}
+    return out
+
+
+def evaluate_motion(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict | None:
+    """Volumes over the cycle on the held-out 4D series: per-phase chamber volumes, EF error, figures."""
+    from ..metrics import evaluate_series_dirs, summarize_series, write_motion
+
+    if "test_4d" not in cohorts:
+        return None
+    res = evaluate_series_dirs(pred_dir / "test_4d", cohorts["test_4d"], blocks=(-1,), kinds=("S",))
+    paths = write_motion(res, eval_dir / "test_4d")
+    return {"results": res, "summary": summarize_series(res), "figures": [p for p in paths if p.suffix == ".png"]}
+
+
+def template_reference(space) -> dict:
+    """The template's own cap coplanarity / cap-wall orthogonality (world mm), for comparison."""
+    from ..metrics.caps import cap_coplanarity, cap_wall_orthogonality
+
+    t = space.template
+    V = t.world_vertices()
+    cop = cap_coplanarity(V, t.faces, t.cap_id, t.face_region)
+    cwo = cap_wall_orthogonality(V, t.faces, t.cap_id, t.wall_id, t.face_region)
+    return {"cap_coplanarity_mm": float(np.mean(list(cop.values()))) if cop else None,
+            "cap_wall_orthogonality": float(np.mean(list(cwo.values()))) if cwo else None}
