@@ -207,13 +207,323 @@ def _union_box(*boxes: Box) -> Box:
     return Box(np.min([b.lo for b in boxes], 0), np.max([b.hi for b in boxes], 0))
 
 
+@dataclass
+class _LVFrame:
+    """The LV's frame and base at one phase (canonical mm): every other structure is placed from it.
+
+    ``u`` base -> apex, ``v`` septal (LV -> RV), ``w = v x u``, ``up = -u``; ``B`` the base centre;
+    ``g`` :func:`lv_geometry`; the cavity ``(L, b, c)`` and outer ``(Lo, bo, co)`` semi-axes, plate
+    ``slab``; mitral / aortic orifice centres and radii at this phase and at end-diastole (``*_ed``:
+    vessels and atria are placed from the end-diastolic base, so they stay put over the cycle).
+    """
+
+    u: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    up: np.ndarray
+    B: np.ndarray
+    axes: np.ndarray
+    g: dict
+    L: float
+    b: float
+    c: float
+    T: float
+    slab: float
+    Lo: float
+    bo: float
+    co: float
+    r_mi: float
+    r_ao: float
+    c_mi: np.ndarray
+    c_ao: np.ndarray
+    r_ao_ed: float
+    c_ao_ed: np.ndarray
+    c_mi_ed: np.ndarray
+    top: float
+    rv_c: np.ndarray
+
+
+def _lv_frame(A: dict, M: dict, phase: float, s: float) -> _LVFrame:
+    th, ps = math.radians(A["lv_azimuth"]), math.radians(A["lv_elevation"])
+    u = np.array([-math.sin(th) * math.cos(ps), math.cos(th) * math.cos(ps), -math.sin(ps)])  # base -> apex
+    v = frame(u, [1.0, 0.8, 0.0])[1]
+    v = _rot_about(v, u, A["lv_roll"])  # septal direction: LV -> RV (right, anterior)
+    w = np.cross(v, u)  # superior-ish, in the base plane
+    up = -u  # base-plane normal, towards the atria
+    B = BASE_CENTER.copy()
+    axes = np.stack([u, v, w])
+    g = lv_geometry(A, M, phase, s)
+    L, b, c, T, slab = g["L"], g["b"], g["c"], g["T"], g["slab"]
+    Lo, bo, co = L + g["t_apex"] * T, b + T, c + T
+    # orifices in the base plane (offsets and radii scale with the cavity)
+    ao_dir = _unit(math.cos(math.radians(30)) * v + math.sin(math.radians(30)) * w)
+    mi_dir = -_unit(math.cos(math.radians(20)) * v + math.sin(math.radians(20)) * w)
+    r_mi, r_ao = g["hole_m"] * b, g["hole_a"] * b
+    c_mi = B + mi_dir * (b - r_mi - 0.12 * b)
+    c_ao = B + ao_dir * (b - r_ao - 0.12 * b)
+    b_ed = g["b0"]
+    r_ao_ed = g["hole_a"] * b_ed
+    c_ao_ed = B + ao_dir * (b_ed - r_ao_ed - 0.12 * b_ed)
+    c_mi_ed = B + mi_dir * (b_ed - g["hole_m"] * b_ed - 0.12 * b_ed)
+    top = slab + 0.6  # channels poke just above the plate so LA / Ao meet them
+    rv_c = B + 0.45 * bo * v - 0.10 * Lo * u
+    return _LVFrame(u, v, w, up, B, axes, g, L, b, c, T, slab, Lo, bo, co, r_mi, r_ao, c_mi, c_ao, r_ao_ed, c_ao_ed,
+                    c_mi_ed, top, rv_c)
+
+
+class _LV:
+    """LV cavity (label 3) and myocardium (label 1): a half-ellipsoid cup with one basal opening."""
+
+    def __init__(self, fr: _LVFrame):
+        self.fr = fr
+        self.box = _ellipsoid_box(fr.B, fr.axes, (fr.Lo, fr.bo, fr.co), 2.0)
+
+    def sdf_lv(self, P):
+        fr = self.fr
+        hgt = halfspace(P, fr.B, fr.up)  # height above the base plane
+        d = np.maximum(ellipsoid(P, fr.B, fr.axes, (fr.L, fr.b, fr.c)), hgt)
+        # the basal opening: both orifices and the fibrous bridge between them, one prism
+        # through the plate (so the myocardium is a cup, genus 0, as in real label maps)
+        d2 = tube(P - fr.up.astype(np.float32)[:, None] * hgt, [fr.c_mi, fr.c_ao], [fr.r_mi, fr.r_ao])
+        return np.minimum(d, np.maximum(d2, np.abs(hgt - (fr.top - 0.5) / 2) - (fr.top + 0.5) / 2))
+
+    def sdf_outer(self, P):
+        fr = self.fr
+        return np.maximum(ellipsoid(P, fr.B, fr.axes, (fr.Lo, fr.bo, fr.co)), halfspace(P, fr.B + fr.slab * fr.up, fr.up))
+
+    def sdf_myo(self, P):
+        return np.maximum(self.sdf_outer(P), -self.sdf_lv(P))
+
+
+class _Aorta:
+    """Aorta (label 6): root in the aortic orifice, ascending part, arch; its outlet cap where the arch turns down."""
+
+    def __init__(self, A: dict, fr: _LVFrame):
+        up = fr.up
+        self.r_root = r_root = A["ao_radius"]
+        self.a0 = a0 = fr.c_ao_ed + 0.2 * up  # starts inside the aortic channel
+        asc_dir = _unit(0.55 * up + np.array([0.25, 0.25, 1.0]))
+        a1 = a0 + A["ao_ascending"] * asc_dir
+        self.asc = asc = bezier([a0, a0 + 0.45 * A["ao_ascending"] * up, a1 - 0.3 * A["ao_ascending"] * Z, a1], 8)
+        h_arch = _unit(_rot_about(np.array([-0.55, -1.0, 0.0]), Z, A["ao_arch_turn"]))
+        rarch = A["ao_arch_radius"]
+        oc = a1 + rarch * h_arch
+        th_end = math.radians(135)
+        arch = np.array([oc + rarch * (-math.cos(t) * h_arch + math.sin(t) * Z) for t in np.linspace(0, th_end, 13)[1:]])
+        self.pts = ao_pts = np.vstack([asc, arch])
+        ao_r = np.full(len(ao_pts), r_root)
+        ao_r[0] = fr.r_ao_ed
+        ao_r[1] = 0.5 * (fr.r_ao_ed + r_root) * 1.05  # sinus
+        ao_r[-4:] = r_root * np.linspace(1.0, 0.88, 4)  # the arch tapers a little
+        self.radii = ao_r
+        self.end_t = _unit(ao_pts[-1] - ao_pts[-2])  # the cut plane's normal (the chord of the last segment)
+        self.box = Box.around(ao_pts, r_root + 3)
+
+    def sdf(self, P):
+        return tube(P, self.pts, self.radii, flat_end=True)
+
+    def cap(self) -> dict:
+        return {"region": 6, "name": "aorta", "center": self.pts[-1], "normal": self.end_t}
+
+    def vessel(self) -> tuple:
+        p, t, r = self.pts[-1], self.end_t, self.radii[-1]
+        return ("aorta", np.vstack([p, p + 15 * t, p + 25 * t - 140 * Z]), np.array([r, r * 0.95, r * 0.9]))
+
+
+class _LA:
+    """LA (label 2) behind and above the mitral orifice, with four pulmonary-vein stubs; its scale ``q`` is solved."""
+
+    PV_DIRS = {"lspv": (-0.75, -0.55, 0.35), "lipv": (-0.75, -0.55, -0.3),
+               "rspv": (0.7, -0.65, 0.35), "ripv": (0.7, -0.65, -0.3)}
+    PV_SIGN = {"lspv": 1, "lipv": -1, "rspv": -1, "ripv": 1}
+
+    def __init__(self, A: dict, fr: _LVFrame, mm3: float):
+        self.A, self.fr = A, fr
+        self.sh = sh = A["atrial_shape"]
+        self.axes = np.eye(3)
+        self.mi_top = fr.c_mi + fr.slab * fr.up
+        self.r0 = (3 * A["la_volume"] * mm3 / (4 * math.pi * 1.3 * 0.85)) ** (1 / 3) * np.array([1.3 * sh, 0.85, 1.0 / sh])
+
+    def parts(self, q):
+        """``(radii, centre, vestibule tube, veins)`` at scale ``q``; veins ``(name, p0, p1, radius, dir)``."""
+        A, fr = self.A, self.fr
+        r = q * self.r0
+        cen = fr.c_mi_ed + fr.slab * fr.up + (r[2] * 0.75) * fr.up + np.array([-3.0, -0.35 * r[1], 0.0])
+        vest = ([fr.c_mi + 0.3 * fr.slab * fr.up, self.mi_top + 4 * fr.up, cen], [fr.r_mi, fr.r_mi, 0.8 * r.min()])
+        pvs = []  # the veins are always there; variant "mmwhs" just leaves them out of the labels
+        for nm, d0 in self.PV_DIRS.items():
+            d = _unit(_rot_about(_unit(d0), Z, self.PV_SIGN[nm] * A["pv_spread"]))
+            rr = A["pv_radius"] * (0.92 if nm[1] == "i" else 1.0)
+            t_s = _ray_ellipsoid(cen, self.axes, r, d)
+            pvs.append((nm, cen + (t_s - 6.0) * d, cen + (t_s + A["pv_length"]) * d, rr, d))
+        return r, cen, vest, pvs
+
+    def sdf_q(self, q, veins=True):
+        """``(sdf, box)`` of the LA at scale ``q`` (``veins``: with the vein stubs)."""
+        r, cen, vest, pvs = self.parts(q)
+        axes = self.axes
+
+        def sdf(P):
+            d = np.minimum(ellipsoid(P, cen, axes, r), tube(P, *vest))
+            for _nm, p0, p1, rr, _d in pvs if veins else []:
+                d = smin(d, cylinder(P, p0, p1, rr), BLEND)
+            return d
+
+        box = Box.around([cen - r, cen + r, self.fr.c_mi] + [p for pv in pvs for p in pv[1:3]], 10)
+        return sdf, box
+
+
+class _RA:
+    """RA (label 4) to the right of the LA, with the SVC from above and the IVC from below; its scale is solved."""
+
+    def __init__(self, A: dict, la: _LA, mm3: float):
+        self.A, self.axes = A, la.axes
+        sh = la.sh
+        self.r0 = (3 * A["ra_volume"] * mm3 / (4 * math.pi * 0.9 * 0.9 * 1.2)) ** (1 / 3) * np.array([0.9 * sh, 0.9, 1.2 / sh])
+
+    def parts(self, q, la_cen, la_r):
+        """``(radii, centre, venae cavae)`` at scale ``q`` next to an LA of centre ``la_cen`` and radii ``la_r``."""
+        A = self.A
+        r = q * self.r0
+        cen = la_cen + np.array([0.6 * la_r[0] + 0.75 * r[0], 0.9 * la_r[1] + 6.0, -0.5 * r[2]])
+        svc_d = _unit([0.05, -0.15, 1.0])
+        ivc_d = _unit([-0.05, 0.1, -1.0])
+        cav = [("svc", cen + 0.7 * r[2] * Z, cen + (r[2] + A["cava_length"]) * svc_d, A["svc_radius"], svc_d),
+               ("ivc", cen - 0.7 * r[2] * Z, cen + (r[2] + A["cava_length"]) * ivc_d, A["ivc_radius"], ivc_d)]
+        return r, cen, cav
+
+    def sdf_q(self, q, la_cen, la_r, veins=True):
+        """``(sdf, box)`` of the RA at scale ``q`` (``veins``: with the venae cavae)."""
+        r, cen, cav = self.parts(q, la_cen, la_r)
+        axes = self.axes
+
+        def sdf(P):
+            d = ellipsoid(P, cen, axes, r)
+            for _nm, p0, p1, rr, _d in cav if veins else []:
+                d = smin(d, cylinder(P, p0, p1, rr), BLEND)
+            return d
+
+        box = Box.around([cen - r, cen + r] + [p for cv in cav for p in cv[1:3]], 14)
+        return sdf, box
+
+
+class _PA:
+    """Pulmonary artery (label 7): RV outflow, trunk anterior-left of the aortic root, left and right branches."""
+
+    def __init__(self, A: dict, fr: _LVFrame, ao: _Aorta, la: _LA, ra: _RA, gap: float):
+        up, w, b = fr.up, fr.w, fr.b
+        self.r_pa = r_pa = A["pa_radius"]
+        r_root, ao_pts, asc = ao.r_root, ao.pts, ao.asc
+        pv0 = ao.a0 + 16.0 * Z + 20.0 * np.array([-0.6, 0.8, 0.0]) + 6.0 * up  # pulmonary valve: anterior-left of the root
+        clear = gap + 1.5  # room for the wall between two vessels
+        pv0 = _repel(pv0[None], ao_pts, r_root + r_pa + clear)[0]
+        rvot_start = fr.rv_c + 0.8 * b * w - 6 * up
+        self.rvot = rvot = bezier([rvot_start, rvot_start + 12 * up + 6 * w, pv0 - 10 * Z, pv0], 6)
+        self.rvot_r = np.linspace(1.1 * r_pa, 0.95 * r_pa, len(rvot))
+        pa_dir = _unit([-0.3, -0.8, 0.5])  # up and back, to the bifurcation under the arch
+        bif = _repel((pv0 + A["pa_length"] * pa_dir)[None], ao_pts, r_root + r_pa + clear)[0]
+        trunk = bezier([pv0 - 4.0 * _unit(pv0 - rvot[-2]), pv0 + 0.4 * A["pa_length"] * Z, bif], 6)
+        trunk[1:] = _repel(trunk[1:], ao_pts, r_root + r_pa + clear)
+        self.rb = rb = A["pa_branch_radius"]
+        lpa_d = _unit([-0.6, -0.75, -0.15])
+        lpa = bezier([bif, bif + 8 * pa_dir, bif + 8 * pa_dir + A["pa_branch_length"] * lpa_d], 5)
+        lpa[1:] = _repel(lpa[1:], ao_pts, r_root + rb + clear)
+        # the right branch runs right over the LA roof, behind the ascending aorta, and ends behind the SVC
+        # (placed from the atria at their nominal size, with room for the walls between)
+        la_r1, la_c1 = la.parts(1.0)[:2]
+        _nm, s0, _s1, svc_r, svc_d = ra.parts(1.0, la_c1, la_r1)[2][0]
+        z_w = bif[2] - 6.0
+        a_at = asc[np.argmin(np.abs(asc[:, 2] - z_w))]
+        behind_ao = np.array([a_at[0], min(a_at[1] - (r_root + rb + 7.0), bif[1] - 4.0), z_w])
+        z_end = bif[2] - 8.0
+        s_at = s0 + (z_end - s0[2]) / svc_d[2] * svc_d
+        rpa_end = s_at - np.array([4.0, svc_r + rb + 6.0, 0.0])
+        rpa = catmull_rom([bif, behind_ao, rpa_end], 4)
+        svc_axis = np.array([s0, s0 + 80.0 * svc_d])
+        for _ in range(4):
+            rpa[1:] = _repel(rpa[1:], ao_pts, r_root + rb + clear)
+            rpa[1:] = _repel(rpa[1:], svc_axis, svc_r + rb + clear)
+        self.trunk, self.lpa, self.rpa = trunk, lpa, rpa
+        self.caps, self.vessels = [], []
+        for nm, br in (("lpa", lpa), ("rpa", rpa)):
+            t_end = _unit(br[-1] - br[-2])
+            self.caps.append({"region": 7, "name": nm, "center": br[-1], "normal": t_end})
+            self.vessels.append((nm, np.vstack([br[-1], br[-1] + 35 * t_end + np.array([0, 0, -10.0])]),
+                                 np.array([rb, 0.7 * rb])))
+        self.box = Box.around(np.vstack([trunk, lpa, rpa]), r_pa + 3)
+
+    def sdf(self, P):
+        d = tube(P, self.trunk, np.linspace(self.r_pa, 0.95 * self.r_pa, len(self.trunk)))
+        d = smin(d, tube(P, self.lpa, self.rb, flat_end=True), 3.0)
+        return smin(d, tube(P, self.rpa, self.rb, flat_end=True), 3.0)
+
+
+class _RV:
+    """RV (label 5): a half-ellipsoid right-anterior of the LV minus the LV's outer wall, with the tricuspid
+    inflow and the outflow tract; its scale is solved."""
+
+    TOP = 3.0  # the RV base sits a little above the LV base plane
+    R_TRI = 13.0  # tricuspid annulus about 26 mm across
+
+    def __init__(self, A: dict, fr: _LVFrame, lv: _LV, pa: _PA):
+        self.fr, self.lv, self.pa = fr, lv, pa
+        g = fr.g
+        self.r0 = np.array([0.78 * g["L0"], 1.35 * g["b0"], 1.55 * g["c0"] * A["rv_wrap"]])
+
+    def sdf_q(self, q, ra_cen):
+        """``(sdf, box)`` of the RV at scale ``q``, its inflow reaching an RA centred at ``ra_cen``."""
+        fr, pa, r_tri = self.fr, self.pa, self.R_TRI
+        B, up, axes, rv_c = fr.B, fr.up, fr.axes, fr.rv_c
+        r = q * self.r0
+        # tricuspid inflow: from the RV just below the base plane, beside the LV wall, up into the RA
+        d_ra = (ra_cen - B) - up * ((ra_cen - B) @ up)
+        d_ra = d_ra / np.linalg.norm(d_ra)
+        tri_start = B + (fr.bo + 0.45 * r_tri) * d_ra - 0.5 * r_tri * up
+        tri = ([tri_start, ra_cen], r_tri)
+        sdf_outer = self.lv.sdf_outer
+
+        def sdf(P):
+            e = np.maximum(ellipsoid(P, rv_c, axes, r), halfspace(P, B + self.TOP * up, up))
+            d = smin(e, tube(P, *tri), BLEND)
+            d = smin(d, tube(P, pa.rvot, pa.rvot_r), BLEND)
+            return np.maximum(d, -sdf_outer(P))
+
+        box = _union_box(_ellipsoid_box(rv_c, axes, r, 3.0), Box.around(np.vstack([pa.rvot, tri[0]]), pa.r_pa * 1.2 + 4))
+        return sdf, box
+
+
+def _solve_scales(A, M, phase, mm3, lv: _LV, ao: _Aorta, pa: _PA, la: _LA, ra: _RA, rv: _RV, restrict):
+    """``(q_la, q_ra, q_rv)``: the chamber scales whose composed volumes are the drawn ones at ``phase``."""
+    targets = {
+        2: A["la_volume"] * motion.atrium_ratio(phase, M["phase_es"], M["la_fill"]) * mm3,
+        4: A["ra_volume"] * motion.atrium_ratio(phase, M["phase_es"], M["ra_fill"]) * mm3,
+        5: A["rv_volume"] * motion.ventricle_ratio(phase, M["phase_es"], M["rv_ef"]) * mm3,
+    }
+    fixed = {3: (lv.sdf_lv, lv.box), 1: (lv.sdf_myo, lv.box), 6: (ao.sdf, ao.box), 7: (pa.sdf, pa.box)}
+    # calibration grid: everything the chambers can reach at up to 1.5x their nominal size
+    la_r1, la_c1 = la.parts(1.5)[:2]
+    ra_c1 = ra.parts(1.5, la_c1, la_r1)[1]
+    reach = [la.sdf_q(1.5)[1], ra.sdf_q(1.5, la_c1, la_r1)[1], rv.sdf_q(1.5, ra_c1)[1]]
+    cal = _Calibrator(_union_box(lv.box, ao.box, pa.box, *reach))
+    for lab, (fn, box) in fixed.items():
+        cal.add(lab, fn, box, restrict)
+    q_la = cal.solve(2, lambda q: la.sdf_q(q), targets[2], restrict)
+    la_r, la_cen = la.parts(q_la)[:2]
+    q_ra = cal.solve(4, lambda q: ra.sdf_q(q, la_cen, la_r), targets[4], restrict)
+    ra_cen = ra.parts(q_ra, la_cen, la_r)[1]
+    q_rv = cal.solve(5, lambda q: rv.sdf_q(q, ra_cen), targets[5], restrict)
+    return q_la, q_ra, q_rv
+
+
 def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate: bool = True) -> Heart:
     """The canonical geometry of one subject at one cardiac phase.
 
-    Chamber volumes (LA, RA, RV) are *solved*: each chamber's body is scaled
-    until its volume after composition (walls, priorities, vessel stubs
-    included) matches the drawn end-diastolic volume times the phase's volume
-    ratio, on a 4 mm calibration grid (:meth:`_Calibrator.solve`, secant steps on the scale).
+    Each structure has its builder (:class:`_LV`, :class:`_Aorta`, :class:`_LA`, :class:`_RA`,
+    :class:`_PA`, :class:`_RV`), all placed from the LV's frame (:func:`_lv_frame`). Chamber
+    volumes (LA, RA, RV) are *solved*: each chamber's body is scaled until its volume after
+    composition (walls, priorities, vessel stubs included) matches the drawn end-diastolic
+    volume times the phase's volume ratio, on a 4 mm calibration grid (:func:`_solve_scales`,
+    secant steps in :meth:`_Calibrator.solve`).
 
     Args:
         params: a parameter set from :func:`~heartkit.phantom.params.sample_params`
@@ -232,225 +542,22 @@ def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate
     f = motion.ed_fraction(phase, M["phase_es"])
     mm3 = 1000.0 / s**3  # world mL -> canonical mm^3
 
-    # ---------------------------------------------------------------- LV frame
-    th, ps = math.radians(A["lv_azimuth"]), math.radians(A["lv_elevation"])
-    u = np.array([-math.sin(th) * math.cos(ps), math.cos(th) * math.cos(ps), -math.sin(ps)])  # base -> apex
-    v = frame(u, [1.0, 0.8, 0.0])[1]
-    v = _rot_about(v, u, A["lv_roll"])  # septal direction: LV -> RV (right, anterior)
-    w = np.cross(v, u)  # superior-ish, in the base plane
-    up = -u  # base-plane normal, towards the atria
-    B = BASE_CENTER.copy()
-    axes = np.stack([u, v, w])
-
-    g = lv_geometry(A, M, phase, s)
-    L, b, c, T, slab = g["L"], g["b"], g["c"], g["T"], g["slab"]
-    Lo, bo, co = L + g["t_apex"] * T, b + T, c + T
-
-    # orifices in the base plane (offsets and radii scale with the cavity)
-    ao_dir = _unit(math.cos(math.radians(30)) * v + math.sin(math.radians(30)) * w)
-    mi_dir = -_unit(math.cos(math.radians(20)) * v + math.sin(math.radians(20)) * w)
-    r_mi, r_ao = g["hole_m"] * b, g["hole_a"] * b
-    c_mi = B + mi_dir * (b - r_mi - 0.12 * b)
-    c_ao = B + ao_dir * (b - r_ao - 0.12 * b)
-    # vessels and atria are placed from the end-diastolic base, so they stay put over the cycle
-    b_ed = g["b0"]
-    r_ao_ed = g["hole_a"] * b_ed
-    c_ao_ed = B + ao_dir * (b_ed - r_ao_ed - 0.12 * b_ed)
-    c_mi_ed = B + mi_dir * (b_ed - g["hole_m"] * b_ed - 0.12 * b_ed)
-    top = slab + 0.6  # channels poke just above the plate so LA / Ao meet them
-
-    def sdf_lv(P):
-        hgt = halfspace(P, B, up)  # height above the base plane
-        d = np.maximum(ellipsoid(P, B, axes, (L, b, c)), hgt)
-        # the basal opening: both orifices and the fibrous bridge between them, one prism
-        # through the plate (so the myocardium is a cup, genus 0, as in real label maps)
-        d2 = tube(P - up.astype(np.float32)[:, None] * hgt, [c_mi, c_ao], [r_mi, r_ao])
-        return np.minimum(d, np.maximum(d2, np.abs(hgt - (top - 0.5) / 2) - (top + 0.5) / 2))
-
-    def sdf_outer(P):
-        return np.maximum(ellipsoid(P, B, axes, (Lo, bo, co)), halfspace(P, B + slab * up, up))
-
-    def sdf_myo(P):
-        return np.maximum(sdf_outer(P), -sdf_lv(P))
-
-    lv_box = _ellipsoid_box(B, axes, (Lo, bo, co), 2.0)
-
-    caps, vessels = [], []
-
-    # ---------------------------------------------------------------- aorta
-    r_root = A["ao_radius"]
-    a0 = c_ao_ed + 0.2 * up  # starts inside the aortic channel
-    asc_dir = _unit(0.55 * up + np.array([0.25, 0.25, 1.0]))
-    a1 = a0 + A["ao_ascending"] * asc_dir
-    asc = bezier([a0, a0 + 0.45 * A["ao_ascending"] * up, a1 - 0.3 * A["ao_ascending"] * Z, a1], 8)
-    h_arch = _unit(_rot_about(np.array([-0.55, -1.0, 0.0]), Z, A["ao_arch_turn"]))
-    rarch = A["ao_arch_radius"]
-    oc = a1 + rarch * h_arch
-    th_end = math.radians(135)
-    arch = np.array([oc + rarch * (-math.cos(t) * h_arch + math.sin(t) * Z) for t in np.linspace(0, th_end, 13)[1:]])
-    ao_pts = np.vstack([asc, arch])
-    ao_r = np.full(len(ao_pts), r_root)
-    ao_r[0] = r_ao_ed
-    ao_r[1] = 0.5 * (r_ao_ed + r_root) * 1.05  # sinus
-    ao_r[-4:] = r_root * np.linspace(1.0, 0.88, 4)  # the arch tapers a little
-    ao_end_t = _unit(ao_pts[-1] - ao_pts[-2])  # the cut plane's normal (the chord of the last segment)
-    ao_box = Box.around(ao_pts, r_root + 3)
-
-    def sdf_ao(P):
-        return tube(P, ao_pts, ao_r, flat_end=True)
-
-    caps.append({"region": 6, "name": "aorta", "center": ao_pts[-1], "normal": ao_end_t})
-    vessels.append(("aorta", np.vstack([ao_pts[-1], ao_pts[-1] + 15 * ao_end_t, ao_pts[-1] + 25 * ao_end_t - 140 * Z]),
-                    np.array([ao_r[-1], ao_r[-1] * 0.95, ao_r[-1] * 0.9])))
-
-    # ---------------------------------------------------------------- LA (scale q solved)
-    sh = A["atrial_shape"]
-    la_axes = np.eye(3)
-    mi_top = c_mi + slab * up
-    la_r0 = (3 * A["la_volume"] * mm3 / (4 * math.pi * 1.3 * 0.85)) ** (1 / 3) * np.array([1.3 * sh, 0.85, 1.0 / sh])
-    pv_dirs = {"lspv": (-0.75, -0.55, 0.35), "lipv": (-0.75, -0.55, -0.3),
-               "rspv": (0.7, -0.65, 0.35), "ripv": (0.7, -0.65, -0.3)}
-    pv_sign = {"lspv": 1, "lipv": -1, "rspv": -1, "ripv": 1}
-
-    def la_parts(q):
-        r = q * la_r0
-        cen = c_mi_ed + slab * up + (r[2] * 0.75) * up + np.array([-3.0, -0.35 * r[1], 0.0])
-        vest = ([c_mi + 0.3 * slab * up, mi_top + 4 * up, cen], [r_mi, r_mi, 0.8 * r.min()])
-        pvs = []  # the veins are always there; variant "mmwhs" just leaves them out of the labels
-        for nm, d0 in pv_dirs.items():
-            d = _unit(_rot_about(_unit(d0), Z, pv_sign[nm] * A["pv_spread"]))
-            rr = A["pv_radius"] * (0.92 if nm[1] == "i" else 1.0)
-            t_s = _ray_ellipsoid(cen, la_axes, r, d)
-            pvs.append((nm, cen + (t_s - 6.0) * d, cen + (t_s + A["pv_length"]) * d, rr, d))
-        return r, cen, vest, pvs
-
-    def la_sdf_q(q, veins=True):
-        r, cen, vest, pvs = la_parts(q)
-
-        def sdf(P):
-            d = np.minimum(ellipsoid(P, cen, la_axes, r), tube(P, *vest))
-            for _nm, p0, p1, rr, _d in pvs if veins else []:
-                d = smin(d, cylinder(P, p0, p1, rr), BLEND)
-            return d
-
-        box = Box.around([cen - r, cen + r, c_mi] + [p for pv in pvs for p in pv[1:3]], 10)
-        return sdf, box
-
-    # ---------------------------------------------------------------- RA (scale q solved)
-    ra_r0 = (3 * A["ra_volume"] * mm3 / (4 * math.pi * 0.9 * 0.9 * 1.2)) ** (1 / 3) * np.array([0.9 * sh, 0.9, 1.2 / sh])
-
-    def ra_parts(q, la_cen, la_r):
-        r = q * ra_r0
-        cen = la_cen + np.array([0.6 * la_r[0] + 0.75 * r[0], 0.9 * la_r[1] + 6.0, -0.5 * r[2]])
-        svc_d = _unit([0.05, -0.15, 1.0])
-        ivc_d = _unit([-0.05, 0.1, -1.0])
-        cav = [("svc", cen + 0.7 * r[2] * Z, cen + (r[2] + A["cava_length"]) * svc_d, A["svc_radius"], svc_d),
-               ("ivc", cen - 0.7 * r[2] * Z, cen + (r[2] + A["cava_length"]) * ivc_d, A["ivc_radius"], ivc_d)]
-        return r, cen, cav
-
-    def ra_sdf_q(q, la_cen, la_r, veins=True):
-        r, cen, cav = ra_parts(q, la_cen, la_r)
-
-        def sdf(P):
-            d = ellipsoid(P, cen, la_axes, r)
-            for _nm, p0, p1, rr, _d in cav if veins else []:
-                d = smin(d, cylinder(P, p0, p1, rr), BLEND)
-            return d
-
-        box = Box.around([cen - r, cen + r] + [p for cv in cav for p in cv[1:3]], 14)
-        return sdf, box
-
-    # ---------------------------------------------------------------- pulmonary artery
-    r_pa = A["pa_radius"]
-    pv0 = a0 + 16.0 * Z + 20.0 * np.array([-0.6, 0.8, 0.0]) + 6.0 * up  # pulmonary valve: anterior-left of the root
-    clear = GAP + 1.5  # room for the wall between two vessels
-    pv0 = _repel(pv0[None], ao_pts, r_root + r_pa + clear)[0]
-    rv_c = B + 0.45 * bo * v - 0.10 * Lo * u
-    rvot_start = rv_c + 0.8 * b * w - 6 * up
-    rvot = bezier([rvot_start, rvot_start + 12 * up + 6 * w, pv0 - 10 * Z, pv0], 6)
-    rvot_r = np.linspace(1.1 * r_pa, 0.95 * r_pa, len(rvot))
-    pa_dir = _unit([-0.3, -0.8, 0.5])  # up and back, to the bifurcation under the arch
-    bif = _repel((pv0 + A["pa_length"] * pa_dir)[None], ao_pts, r_root + r_pa + clear)[0]
-    trunk = bezier([pv0 - 4.0 * _unit(pv0 - rvot[-2]), pv0 + 0.4 * A["pa_length"] * Z, bif], 6)
-    trunk[1:] = _repel(trunk[1:], ao_pts, r_root + r_pa + clear)
-    rb = A["pa_branch_radius"]
-    lpa_d = _unit([-0.6, -0.75, -0.15])
-    lpa = bezier([bif, bif + 8 * pa_dir, bif + 8 * pa_dir + A["pa_branch_length"] * lpa_d], 5)
-    lpa[1:] = _repel(lpa[1:], ao_pts, r_root + rb + clear)
-    # the right branch runs right over the LA roof, behind the ascending aorta, and ends behind the SVC
-    # (placed from the atria at their nominal size, with room for the walls between)
-    la_r1, la_c1 = la_parts(1.0)[:2]
-    _nm, s0, _s1, svc_r, svc_d = ra_parts(1.0, la_c1, la_r1)[2][0]
-    z_w = bif[2] - 6.0
-    a_at = asc[np.argmin(np.abs(asc[:, 2] - z_w))]
-    behind_ao = np.array([a_at[0], min(a_at[1] - (r_root + rb + 7.0), bif[1] - 4.0), z_w])
-    z_end = bif[2] - 8.0
-    s_at = s0 + (z_end - s0[2]) / svc_d[2] * svc_d
-    rpa_end = s_at - np.array([4.0, svc_r + rb + 6.0, 0.0])
-    rpa = catmull_rom([bif, behind_ao, rpa_end], 4)
-    svc_axis = np.array([s0, s0 + 80.0 * svc_d])
-    for _ in range(4):
-        rpa[1:] = _repel(rpa[1:], ao_pts, r_root + rb + clear)
-        rpa[1:] = _repel(rpa[1:], svc_axis, svc_r + rb + clear)
-    for nm, br in (("lpa", lpa), ("rpa", rpa)):
-        t_end = _unit(br[-1] - br[-2])
-        caps.append({"region": 7, "name": nm, "center": br[-1], "normal": t_end})
-        vessels.append((nm, np.vstack([br[-1], br[-1] + 35 * t_end + np.array([0, 0, -10.0])]), np.array([rb, 0.7 * rb])))
-    pa_box = Box.around(np.vstack([trunk, lpa, rpa]), r_pa + 3)
-
-    def sdf_pa(P):
-        d = tube(P, trunk, np.linspace(r_pa, 0.95 * r_pa, len(trunk)))
-        d = smin(d, tube(P, lpa, rb, flat_end=True), 3.0)
-        return smin(d, tube(P, rpa, rb, flat_end=True), 3.0)
-
-    # ---------------------------------------------------------------- RV (scale q solved)
-    rv_top = 3.0  # the RV base sits a little above the LV base plane
-    rv_r0 = np.array([0.78 * g["L0"], 1.35 * g["b0"], 1.55 * g["c0"] * A["rv_wrap"]])
-    r_tri = 13.0  # tricuspid annulus about 26 mm across
-
-    def rv_sdf_q(q, ra_cen):
-        r = q * rv_r0
-        # tricuspid inflow: from the RV just below the base plane, beside the LV wall, up into the RA
-        d_ra = (ra_cen - B) - up * ((ra_cen - B) @ up)
-        d_ra = d_ra / np.linalg.norm(d_ra)
-        tri_start = B + (bo + 0.45 * r_tri) * d_ra - 0.5 * r_tri * up
-        tri = ([tri_start, ra_cen], r_tri)
-
-        def sdf(P):
-            e = np.maximum(ellipsoid(P, rv_c, axes, r), halfspace(P, B + rv_top * up, up))
-            d = smin(e, tube(P, *tri), BLEND)
-            d = smin(d, tube(P, rvot, rvot_r), BLEND)
-            return np.maximum(d, -sdf_outer(P))
-
-        box = _union_box(_ellipsoid_box(rv_c, axes, r, 3.0), Box.around(np.vstack([rvot, tri[0]]), r_pa * 1.2 + 4))
-        return sdf, box
-
-    # ---------------------------------------------------------------- solve the chamber scales
-    targets = {
-        2: A["la_volume"] * motion.atrium_ratio(phase, M["phase_es"], M["la_fill"]) * mm3,
-        4: A["ra_volume"] * motion.atrium_ratio(phase, M["phase_es"], M["ra_fill"]) * mm3,
-        5: A["rv_volume"] * motion.ventricle_ratio(phase, M["phase_es"], M["rv_ef"]) * mm3,
-    }
-    fixed = {3: (sdf_lv, lv_box), 1: (sdf_myo, lv_box), 6: (sdf_ao, ao_box), 7: (sdf_pa, pa_box)}
+    fr = _lv_frame(A, M, phase, s)
+    lv = _LV(fr)
+    ao = _Aorta(A, fr)
+    la = _LA(A, fr, mm3)
+    ra = _RA(A, la, mm3)
+    pa = _PA(A, fr, ao, la, ra, GAP)
+    rv = _RV(A, fr, lv, pa)
+    caps, vessels = [ao.cap(), *pa.caps], [ao.vessel(), *pa.vessels]
     q_la = q_ra = q_rv = 1.0
     if calibrate:
-        # calibration grid: everything the chambers can reach at up to 1.5x their nominal size
-        la_r1, la_c1 = la_parts(1.5)[:2]
-        ra_c1 = ra_parts(1.5, la_c1, la_r1)[1]
-        reach = [la_sdf_q(1.5)[1], ra_sdf_q(1.5, la_c1, la_r1)[1], rv_sdf_q(1.5, ra_c1)[1]]
-        cal = _Calibrator(_union_box(lv_box, ao_box, pa_box, *reach))
-        for lab, (fn, box) in fixed.items():
-            cal.add(lab, fn, box, restrict)
-        q_la = cal.solve(2, lambda q: la_sdf_q(q), targets[2], restrict)
-        la_r, la_cen = la_parts(q_la)[:2]
-        q_ra = cal.solve(4, lambda q: ra_sdf_q(q, la_cen, la_r), targets[4], restrict)
-        ra_cen = ra_parts(q_ra, la_cen, la_r)[1]
-        q_rv = cal.solve(5, lambda q: rv_sdf_q(q, ra_cen), targets[5], restrict)
-    la_r, la_cen, _vest, pvs = la_parts(q_la)
-    ra_r, ra_cen, cav = ra_parts(q_ra, la_cen, la_r)
-    sdf_la, la_box = la_sdf_q(q_la, veins=wh)
-    sdf_ra, ra_box = ra_sdf_q(q_ra, la_cen, la_r, veins=wh)
-    sdf_rv, rv_box = rv_sdf_q(q_rv, ra_cen)
+        q_la, q_ra, q_rv = _solve_scales(A, M, phase, mm3, lv, ao, pa, la, ra, rv, restrict)
+    la_r, la_cen, _vest, pvs = la.parts(q_la)
+    ra_r, ra_cen, cav = ra.parts(q_ra, la_cen, la_r)
+    sdf_la, la_box = la.sdf_q(q_la, veins=wh)
+    sdf_ra, ra_box = ra.sdf_q(q_ra, la_cen, la_r, veins=wh)
+    sdf_rv, rv_box = rv.sdf_q(q_rv, ra_cen)
     for nm, p0, p1, rr, d in list(pvs) + list(cav):
         # the labelled stub ends at a cap (variant "wh"); the vessel runs on unlabelled in the image
         if wh:
@@ -462,10 +569,10 @@ def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate
             vessels.append((nm, np.vstack([start, p1, p1 + 80 * d]), np.array([rr, rr, rr])))
 
     structures = {
-        3: Structure(3, lv_box, sdf_lv),
-        1: Structure(1, lv_box, sdf_myo),
-        6: Structure(6, ao_box, sdf_ao),
-        7: Structure(7, pa_box, sdf_pa),
+        3: Structure(3, lv.box, lv.sdf_lv),
+        1: Structure(1, lv.box, lv.sdf_myo),
+        6: Structure(6, ao.box, ao.sdf),
+        7: Structure(7, pa.box, pa.sdf),
         2: Structure(2, la_box, sdf_la),
         4: Structure(4, ra_box, sdf_ra),
         5: Structure(5, rv_box, sdf_rv),
@@ -474,8 +581,8 @@ def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate
     caps = sorted(caps, key=lambda cp: order[cp["name"]])
     caps = [{"region": cp["region"], "name": cp["name"], "center": np.asarray(cp["center"], float),
              "normal": _unit(cp["normal"])} for cp in caps]
-    info = {"lv": g, "scales": {"LA": q_la, "RA": q_ra, "RV": q_rv}, "la_radii": la_r.tolist(),
-            "ra_radii": ra_r.tolist(), "f": f, "long_axis": u.tolist(), "septal_axis": v.tolist(), "gap": GAP}
+    info = {"lv": fr.g, "scales": {"LA": q_la, "RA": q_ra, "RV": q_rv}, "la_radii": la_r.tolist(),
+            "ra_radii": ra_r.tolist(), "f": f, "long_axis": fr.u.tolist(), "septal_axis": fr.v.tolist(), "gap": GAP}
     walls = {5: A["rv_wall"], 2: 2.0, 4: 2.0, 6: 2.0, 7: 2.0}
     return Heart(structures=structures, caps=caps, vessels=vessels, walls=walls, info=info)
 
