@@ -1,45 +1,79 @@
-"""Notebook 03 (exploring handle deformation) runs in fast mode and its numbers say what its text says."""
+"""Notebook 03 (biharmonic coordinates from scratch) and its solutions run top to bottom and check out.
+
+Both run on a coarser egg with fewer handles than their defaults (injected after the cell tagged
+``parameters``).
+"""
 
 from __future__ import annotations
 
-import json
+import re
 
 import pytest
 
-from nbrun import run_notebook
+from nbrun import output_text, run_notebook
+
+SMALL = {"SUBDIVISIONS": 2, "MAX_TET_VOLUME": 0.01, "N_HANDLES": 16}
+
+
+def _run(name):
+    nb = run_notebook(name, timeout=600, parameters=SMALL)
+    outs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+    assert not [o for o in outs if o.get("output_type") == "error"]
+    return outs, output_text(nb)
+
+
+def _num(label, text):
+    m = re.search(re.escape(label) + r"\s*=?\s*([-+0-9.e]+)", text)
+    assert m, f"notebook output lacks {label!r}"
+    return float(m.group(1))
 
 
 @pytest.mark.notebook
-def test_notebook_03_runs():
-    nb = run_notebook("03_exploring_handle_deformation.ipynb", timeout=600)
-    outs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
-    text = "\n".join(o.get("text", "") for o in outs)
-    pngs = [o for o in outs if "image/png" in o.get("data", {})]
-    # static pictures: the explorer, two comparison figures, the LV swap (the original release's LV template is
-    # interoperability, tested in tests/test_space_shared.py)
-    assert len(pngs) >= 4
-    line = next(ln for ln in text.splitlines() if ln.startswith("SUMMARY "))
-    s = json.loads(line[len("SUMMARY "):])
-    assert s["fast"] is True
-    loc = s["locality"]
-    b75, f64 = loc["biharmonic k=2, 75"], loc["FFD 4x4x4 (64)"]
-    b600, f512 = loc["biharmonic k=2, 600"], loc["FFD 8x8x8 (512)"]
-    # a handle is a template vertex near the apex and owns most of it; an FFD control floats off the surface
-    assert b75["w_apex"] > 0.5 > f64["w_apex"]
-    assert b75["control_to_apex_mm"] < f64["control_to_apex_mm"]
-    # locality: pulling one handle moves fewer vertices and leaks less into far chambers than one FFD control
-    assert b75["moved_pct"] < f64["moved_pct"] and b600["moved_pct"] < f512["moved_pct"]
-    assert b75["far_mm"] < f64["far_mm"]
-    assert b600["moved_pct"] < b75["moved_pct"]
-    # 600 handles: each weight function has a smaller support than with 75
-    w = s["weights"]
-    assert w["biharmonic k=2, 600"]["support_pct"] < w["biharmonic k=2, 75"]["support_pct"]
-    assert min(v["min"] for v in w.values()) < 0  # biharmonic weights go negative
-    # more controls fit every target at least as well
-    for t in ("apex bump", "LV dilation"):
-        assert s["fit"]["biharmonic k=2, 600"][t]["rms"] <= s["fit"]["biharmonic k=2, 75"][t]["rms"] + 1e-9
-        assert s["fit"]["FFD 8x8x8 (512)"][t]["rms"] <= s["fit"]["FFD 4x4x4 (64)"][t]["rms"] + 1e-9
-    # the template swap keeps linear precision and deforms the LV exactly like the whole heart's LV rows
-    assert max(s["lv_swap"]["linear_precision"].values()) < 1e-9
-    assert s["lv_swap"]["same_P_diff_mm"] < 1e-9
-    assert "original" not in s  # no part of the notebook reads ../shared
+def test_notebook_03_runs_and_agrees_with_heartkit():
+    outs, text = _run("03_biharmonic_from_scratch.ipynb")
+    assert "16 handles" in text  # the injected parameters were used
+    # the energy assembled in the notebook is heartkit's, term for term, for k = 2 and k = 3
+    assert _num("max |A2_ours - A2_heartkit| =", text) < 1e-10
+    assert _num("max |A3_ours - A3_heartkit| =", text) < 1e-10
+    # the naive energy charges linear functions, the facet energy does not
+    naive = re.search(r"naive Lv\^T Mv\^-1 Lv : \|A \[1 x y z\]\| / \|A\| = \[([^\]]+)\]", text)
+    assert naive and max(float(x) for x in naive.group(1).split()) > 1e-3
+    # the hand-built closed form matches the library, and the library matches libigl
+    assert _num("max |W_ours - W_heartkit| =", text) < 1e-8
+    assert _num("max |W_heartkit - W_libigl| =", text) < 1e-6
+    assert _num("max |W[H] - I|           :", text) < 1e-12
+    assert _num("max |W 1 - 1|            :", text) < 1e-9
+    assert _num("linear precision / diag  :", text) < 1e-9
+    # the pull is linear in the offset and the handle moves by exactly its offset
+    assert _num("max |u(0.30) - 2 u(0.15)| =", text) < 1e-9
+    assert abs(_num("largest displacement at amount 0.30:", text) - 0.3) < 1e-3
+    assert _num("min weight", text) < 0  # weights go negative
+    # the surface-only version loses linear precision, the volumetric one keeps it
+    m = re.search(r"surface, open \(cut\)\s+([0-9.e+-]+)\s+([0-9.e+-]+)", text)
+    assert m and float(m.group(1)) < 1e-9 and float(m.group(2)) > 1e-3
+    assert _num("k=3: max |heartkit - libigl| =", text) < 1e-6
+    assert _num("max |W3_ours - W3_heartkit| =", text) < 1e-8
+    pictures = sum("image/png" in o.get("data", {}) for o in outs)
+    assert pictures >= 4  # the slider strip, the negative weights, the open half's error, the k plot
+    widgets = sum("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for o in outs)
+    assert widgets >= 1  # the handle-pull slider
+
+
+@pytest.mark.notebook
+def test_notebook_03_solutions_run():
+    outs, text = _run("solutions/03_biharmonic_from_scratch_solutions.ipynb")
+    # exercise 1: twice the handles, a smaller support and less far displacement
+    rows = re.findall(r"handles: support of the tip weight ([0-9.]+)%, largest displacement more than 0.6 "
+                      r"from the tip ([0-9.]+)", text)
+    assert len(rows) == 2 and float(rows[1][0]) < float(rows[0][0]) and float(rows[1][1]) < float(rows[0][1])
+    # exercise 2: k = 3 has the wider support and the deeper negative lobe
+    k = {int(a): (float(b), float(c)) for a, b, c in
+         re.findall(r"k=(\d): support of the tip weight ([0-9.]+)%, min of W\[:, j\] ([-+0-9.]+)", text)}
+    assert k[3][0] > k[2][0] and k[3][1] < k[2][1] < 0
+    # exercise 3: the naive energy keeps partition of unity, loses linear precision
+    m = re.search(r"naive Lv\^T Mv\^-1 Lv : max \|W 1 - 1\| = ([0-9.e+-]+), linear precision / diag = ([0-9.e+-]+)", text)
+    assert m and float(m.group(1)) < 1e-9 and float(m.group(2)) > 1e-3
+    # exercise 4: keeping the boundary facets breaks linear precision
+    m = re.search(r"linear precision / diag: with boundary facets ([0-9.e+-]+), without ([0-9.e+-]+)", text)
+    assert m and float(m.group(1)) > 1e-3 and float(m.group(2)) < 1e-9
+    assert sum("image/png" in o.get("data", {}) for o in outs) >= 1

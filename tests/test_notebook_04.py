@@ -1,16 +1,74 @@
-"""Notebook 04 (inside the network) runs top to bottom in fast mode."""
+"""Notebook 04 (exploring handle deformation) and its solutions run, and their numbers say what the text says.
+
+Both run on a coarser tet mesh, k = 3 with 75 handles only and no extra fine lattice (injected after the
+cell tagged ``parameters``). The notebook writes its tables to ``RESULTS/nb04.json``; the test points
+``RESULTS`` at a temporary folder and reads that file.
+"""
 
 from __future__ import annotations
 
+import json
+import re
+
 import pytest
 
-from nbrun import run_notebook
+from nbrun import output_text, run_notebook
+
+SMALL = {"TET_VERTICES": 5000, "UNION_RESOLUTION": 64, "UNION_VERTICES": 3000, "K3_COUNTS": (75,), "FIT_LATTICE": 0}
+
+
+def _run(name, **extra):
+    nb = run_notebook(name, timeout=600, parameters={**SMALL, **extra})
+    outs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+    assert not [o for o in outs if o.get("output_type") == "error"]
+    return outs, output_text(nb)
 
 
 @pytest.mark.notebook
-def test_notebook_04_runs():
-    nb = run_notebook("04_inside_the_network.ipynb", timeout=600)
-    text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
-    # the frame check printed a zero-ish error at every level
-    assert text.count("max |sampled - vertex coordinate|") == 5
-    assert "max |V - W S[handles]|" in text
+def test_notebook_04_runs(tmp_path):
+    outs, text = _run("04_exploring_handle_deformation.ipynb", RESULTS=str(tmp_path))
+    pngs = [o for o in outs if "image/png" in o.get("data", {})]
+    # pictures: the explorer, two comparison figures, the LV swap (the original release's LV template is
+    # interoperability, tested in tests/test_space_shared.py)
+    assert len(pngs) >= 4
+    assert "SUMMARY" not in text
+    s = json.loads((tmp_path / "nb04.json").read_text())
+    assert s["parameters"]["tet_vertices"] == 5000 and s["parameters"]["k3_counts"] == [75]
+    loc = s["locality"]
+    b75, f64 = loc["biharmonic k=2, 75"], loc["FFD 4x4x4 (64)"]
+    b600, f512 = loc["biharmonic k=2, 600"], loc["FFD 8x8x8 (512)"]
+    # a handle is a template vertex near the apex and owns most of it; an FFD control floats off the surface
+    assert b75["w_apex"] > 0.5 > f64["w_apex"]
+    assert b75["control_to_apex_mm"] < f64["control_to_apex_mm"]
+    # locality: pulling one handle moves fewer vertices and leaks less into far chambers than one FFD control
+    assert b75["moved_pct"] < f64["moved_pct"] and b600["moved_pct"] < f512["moved_pct"]
+    assert b75["far_mm"] < f64["far_mm"]
+    assert b600["moved_pct"] < b75["moved_pct"]
+    # 600 handles: each weight function has a smaller support than with 75
+    w = s["weights"]
+    assert w["biharmonic k=2, 600"]["support_pct"] < w["biharmonic k=2, 75"]["support_pct"]
+    assert min(v["min"] for v in w.values()) < 0  # biharmonic weights go negative
+    # more controls fit every target at least as well
+    for t in ("apex bump", "LV dilation"):
+        assert s["fit"]["biharmonic k=2, 600"][t]["rms"] <= s["fit"]["biharmonic k=2, 75"][t]["rms"] + 1e-9
+        assert s["fit"]["FFD 8x8x8 (512)"][t]["rms"] <= s["fit"]["FFD 4x4x4 (64)"][t]["rms"] + 1e-9
+    # the template swap keeps linear precision and deforms the LV exactly like the whole heart's LV rows
+    assert max(s["lv_swap"]["linear_precision"].values()) < 1e-9
+    assert s["lv_swap"]["same_P_diff_mm"] < 1e-9
+
+
+@pytest.mark.notebook
+def test_notebook_04_solutions_run():
+    outs, text = _run("solutions/04_exploring_handle_deformation_solutions.ipynb")
+    # exercise 1: k = 3 spreads further than k = 2; the apex handle is the apex vertex
+    r = {int(k): (float(a), float(b), float(w)) for k, a, b, w in
+         re.findall(r"k=(\d), 75 handles: moved ([0-9.]+) %, far ([0-9.]+) mm, grad [0-9.]+, W\[apex, handle\] ([0-9.]+)", text)}
+    assert r[3][0] > r[2][0] and r[3][1] > r[2][1] and r[2][2] > 0.99
+    # exercise 2: a rigid motion of the controls is the same rigid motion of the mesh, in every space
+    errs = [float(x) for x in re.findall(r"max \|W R\(P0\) - R\(V0\)\| = ([0-9.e+-]+) mm", text)]
+    assert len(errs) == 3 and max(errs) < 1e-6
+    # exercise 3: Bernstein weights by hand are heartkit's, with partition of unity and linear precision
+    m = re.search(r"max \|W_mine - W_heartkit\| = ([0-9.e+-]+)", text)
+    assert m and float(m.group(1)) < 1e-12
+    m = re.search(r"max \|W 1 - 1\| = ([0-9.e+-]+) \| linear precision \(mm\): ([0-9.e+-]+)", text)
+    assert m and float(m.group(1)) < 1e-12 and float(m.group(2)) < 1e-9

@@ -1,30 +1,31 @@
-"""Notebook 07 (building a template) and its solutions run top to bottom, and their numbers say what the text says.
+"""Notebook 07 (evaluating meshes) and its solutions run top to bottom, and their numbers hang together.
 
-Both run with fewer vertices and smoothing iterations than their defaults (injected after the cell tagged
-``parameters``); the label map keeps its 128^3, 1.4 mm voxels, at which ``caps="auto"`` finds all nine caps.
+The notebook runs on the first cases of each split, scores S only and meshes a 64^3 wide-field phantom
+(injected after the cell tagged ``parameters``); the 4D series keeps all its phases.
 """
 
 from __future__ import annotations
 
+import base64
 import re
 
 import pytest
 
+from conftest import ROOT
 from nbrun import output_text, run_notebook
 
-SMALL = {"SIZE": 128, "TARGET_VERTICES": 400, "SMOOTH_ITERATIONS": 20}
+SMALL = {"CASES_PER_SPLIT": {"ct": 2, "mr": 1, "ct_cropped": 1}, "KINDS": ("S",), "WIDE_SIZE": 64, "THREADS": 1}
 
 
 def _outputs(nb):
     return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
 
 
-def _run(name):
-    """Run a notebook with the small parameters: ``(outputs, text)``, no error output allowed."""
-    nb = run_notebook(name, timeout=600, parameters=SMALL)
+def _run(name, parameters=None):
+    nb = run_notebook(name, timeout=600, parameters=parameters)
     outs = _outputs(nb)
     assert not [o for o in outs if o.get("output_type") == "error"]
-    return outs, output_text(nb)
+    return nb, outs, output_text(nb)
 
 
 def _number(pattern: str, text: str) -> float:
@@ -34,44 +35,76 @@ def _number(pattern: str, text: str) -> float:
 
 
 @pytest.mark.notebook
-def test_notebook_07_runs_and_its_checks_hold():
-    outs, text = _run("07_building_a_template.ipynb")
-    # the injected parameters were used
-    assert "decimated: 400 vertices (target 400)" in text
-    # one structure by hand = the library's structure_surface, a closed genus-0 surface
-    assert "same surface as structure_surface: True" in text
-    assert re.search(r"closed True, manifold True, oriented True, outward True, components 1, genus 0", text)
-    assert "check_template: every structure closed, manifold, outward, genus 0: True" in text
-    # the grid frame formula reproduces the template's vertices
-    assert _number(r"max \|\(x - c\) / \(e/2\) - template\.vertices\| = ([0-9.e+-]+)", text) < 1e-6
-    # caps: world file and original01 file grow the same caps; 2u - 1 puts them far off
-    assert "same caps: True" in text
-    assert _number(r"g = 2u - 1: centres ([0-9.]+) to", text) > 10.0
-    assert _number(r"with the axes flipped back still [0-9.]+ to ([0-9.]+) mm", text) < 3.0
-    # auto caps: all nine, each within 2 mm of the phantom's true centre; the CLI writes the same template
-    assert "auto caps: 9 found, 9 of the phantom's 9 true caps; missed: none" in text
-    assert _number(r"auto caps within ([0-9.]+) mm of the true centres", text) < 2.0
-    m = re.search(r"LA: (\d+) flat patches facing background, (\d+) accepted as caps", text)
-    assert m and int(m.group(1)) > 4 and int(m.group(2)) == 4
-    assert "caps (from auto: flat vessel ends of the labels)" in text
-    assert "the file holds the template built here, with the auto caps: True" in text
-    pictures = sum("image/png" in o.get("data", {}) for o in outs)
-    assert pictures >= 10  # slices, blur, 4 steps, template, caps x3, 2u-1 plot, candidates, wall rings
+def test_notebook_07_runs_and_its_metrics_are_consistent():
+    nb, outs, text = _run("07_evaluating_meshes.ipynb", SMALL)
+    # the injected case counts were used
+    assert "4 images meshed" in text
+    # the paper-style tables: a WH column and a whole-heart Dice for CT, MR and cropped CT
+    for split in ("CT", "MR", "CT, cropped"):
+        assert re.search(rf"### {split}: ", text), split
+    header = re.search(r"^\| metric \|.*\| WH \|$", text, flags=re.M)
+    assert header, text
+    dice_rows = re.findall(r"^\| Dice \(%\) \|(.*)\|$", text, flags=re.M)
+    assert len(dice_rows) >= 3
+    wh = [float(r.split("|")[-1].split("±")[0]) for r in dice_rows]
+    assert all(0.0 < v <= 100.0 for v in wh), wh
+    # the same Dice as pretrained/metrics.json recorded, case by case
+    same = re.findall(r"whole-heart Dice of S ([\d.]+) here, ([\d.]+) recorded", text)
+    assert same and all(abs(float(a) - float(b)) < 2e-3 for a, b in same), same
+    # the per-vertex distance map's maximum is the table's Hausdorff distance
+    m = re.search(r"LV: max over both directions ([\d.]+) mm = Hausdorff in the table ([\d.]+) mm", text)
+    assert m and float(m.group(1)) == pytest.approx(float(m.group(2)), abs=0.011), text
+    # caps: the prediction's caps are flatter than the template's domes; both orthogonality forms are reported
+    mean = re.search(r"^\| \*\*mean\*\* \| (.*) \|$", text, flags=re.M)
+    vals = [float(v.strip().strip("*")) for v in mean.group(1).split("|")]
+    assert len(vals) == 9 and vals[1] < vals[0]          # coplanarity: S < template
+    m = re.search(r"mean CWO of S: normal form ([\d.]+), centroid form ([\d.]+)", text)
+    assert m and float(m.group(2)) < float(m.group(1)) and float(m.group(2)) < 0.1
+    # the self-intersection detector sees the deliberate fold
+    m = re.search(r"LV: ([\d.]+) % self-intersecting faces as predicted, ([\d.]+) % after folding", text)
+    assert m and float(m.group(2)) > float(m.group(1)) + 1.0, m and m.group(0)
+    # the 4D sequence: one prediction and one volume row per phase folder
+    m = re.search(r"(\d+) phase folders, (\d+) phases predicted, (\d+) volume rows, (\d+) vertices per phase", text)
+    assert m and m.group(1) == m.group(2) == m.group(3), m and m.group(0)
+    series = ROOT / "data_synthetic" / "ct4d" / "case_000"
+    if series.is_dir():
+        assert int(m.group(1)) == len(list(series.glob("phase_*/image.nii.gz")))
+    ef = re.search(r"LV: EDV ([\d.]+) mL .*?ESV ([\d.]+) mL .*?EF ([\d.]+) %", text)
+    assert ef and float(ef.group(2)) <= float(ef.group(1)) and 0.0 < float(ef.group(3)) < 100.0
+    # the phase slider: a slider over every phase, its picture drawn (a PNG)
+    state = nb.metadata["widgets"]["application/vnd.jupyter.widget-state+json"]["state"]
+    sliders = [s["state"] for s in state.values() if s["model_name"] == "IntSliderModel"]
+    assert len(sliders) == 1 and sliders[0]["max"] == int(m.group(1)) - 1
+    images = [s for s in state.values() if s["model_name"] == "ImageModel"]
+    assert len(images) == 1
+    png = [b for b in images[0].get("buffers", []) if b["path"] == ["value"]]
+    assert png and base64.b64decode(png[0]["data"]).startswith(b"\x89PNG")
+    # the wide field: meshing the heart region beats meshing the whole field
+    m = re.search(r"whole-heart Dice: whole field ([\d.]+), heart region ([\d.]+)", text)
+    assert m and float(m.group(2)) > float(m.group(1))
+    assert sum("image/png" in o.get("data", {}) for o in outs) >= 7
 
 
 @pytest.mark.notebook
 def test_notebook_07_solutions_run():
-    outs, text = _run("solutions/07_building_a_template_solutions.ipynb")
-    # exercise 1: a wider blur shrinks the aorta by a few per cent, as the curvature estimate predicts
-    m = re.search(r"Ao: sigma 0.75 -> 1.5 predicted ([+-][0-9.]+) mL .*measured ([+-][0-9.]+) mL", text)
-    assert m and float(m.group(2)) < 0 and abs(float(m.group(1)) - float(m.group(2))) < 0.5 * abs(float(m.group(2)))
-    # exercise 2: a smaller max_angle grows fewer cap faces
-    faces = [int(x) for x in re.findall(r"max_angle \d+: +(\d+) cap faces", text)]
-    assert len(faces) == 3 and faces[0] > faces[1] > faces[2] > 0
-    # exercise 3: the hand-picked centre grows (nearly) the same cap as the caps file's
-    assert _number(r"\(Jaccard\) ([0-9.]+)", text) > 0.7
-    # exercise 4: the flatness implemented by hand is heartkit's, and every candidate sits on a flat seed
-    assert _number(r"max difference to heartkit's mean normals: ([0-9.e+-]+)", text) < 1e-9
-    m = re.search(r"within R of the centre: (\d+) of (\d+)", text)
-    assert m and m.group(1) == m.group(2)
-    assert sum("image/png" in o.get("data", {}) for o in outs) >= 3
+    _, outs, text = _run("solutions/07_evaluating_meshes_solutions.ipynb", {"THREADS": 1})
+    # exercise 1: the normal form of a cone is sin a, its centroid form 0; an oblique axis gives 1 - cos b
+    rows = re.findall(r"^\| (\d+)° \| (\d+)° \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \|$", text, flags=re.M)
+    assert len(rows) == 5
+    for a, b, nf, sin_a, cf, one_minus_cos, mine in rows:
+        if b == "0":
+            assert float(nf) == pytest.approx(float(sin_a), abs=0.01) and float(cf) < 1e-3
+        else:
+            assert float(cf) == pytest.approx(float(one_minus_cos), abs=0.005) and float(nf) > 0.1
+        assert float(mine) == pytest.approx(float(cf), abs=1e-6)
+    # exercise 2: the volume by hand is heartkit's, within a few per cent of the label volume
+    m = re.search(r"mine ([\d.]+) mL, structure_volumes_ml ([\d.]+) mL, label map ([\d.]+) mL", text)
+    assert m and float(m.group(1)) == pytest.approx(float(m.group(2)), abs=0.01)
+    assert float(m.group(1)) == pytest.approx(float(m.group(3)), rel=0.05)
+    # exercise 3: a spike moves the Hausdorff distance, not ASSD or Dice
+    m = re.search(r"Hausdorff ([\d.]+) mm, ASSD ([\d.]+) mm, Dice ([\d.]+)", text)
+    assert m and float(m.group(1)) > 9.0 and float(m.group(2)) < 0.1 and float(m.group(3)) > 0.99
+    # exercise 4: a subset of the phases never gives a larger EF
+    efs = [float(x) for x in re.findall(r"EF from .*: ([\d.]+) %", text)]
+    assert len(efs) == 3 and efs[1] <= efs[0] and efs[2] < efs[0] - 3.0
+    assert sum("image/png" in o.get("data", {}) for o in outs) >= 1

@@ -206,3 +206,16 @@ def test_widget_panel_drives_the_callbacks(ex):
     assert not ex.offsets.any() and x.value == 0.0 and z.value == 0.0
     ex.select_nearest(ex.basis.rest[7] + 1e-4)  # what a pick on the 3D view does
     assert handle.value == 7 and "control 7/12" in panel.children[1].value
+
+
+def test_panel_sliders_start_at_the_scripted_offset(ex):
+    """A control moved by a script before the panel is built: the sliders show it, and one drag keeps the rest."""
+    ipywidgets = pytest.importorskip("ipywidgets")
+    from heartkit.viz.widgets import build_panel
+
+    ex.move(1.5, -2.0, 3.0)
+    panel = build_panel(ex, ipywidgets.HTML("view"))
+    x, y, z = panel.children[0].children[0].children[2:5]
+    assert (x.value, y.value, z.value) == pytest.approx((1.5, -2.0, 3.0))
+    x.value = 0.5
+    np.testing.assert_allclose(ex.offset(), [0.5, -2.0, 3.0])

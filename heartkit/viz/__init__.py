@@ -10,7 +10,7 @@
 """
 
 from .explorer import ControlBasis, HandleExplorer, deformation_spread, explore_handles, live_frontend
-from .figures import show_figure
+from .figures import figure_png, interactive_figure, show_figure
 from .render import STRUCTURE_COLORS, VIEWS, render_meshes, save_render, show, structure_plotter
 from .slices import PLANES, label_cmap, save_slices, slice_figure
 
@@ -31,4 +31,6 @@ __all__ = [
     "deformation_spread",
     "live_frontend",
     "show_figure",
+    "interactive_figure",
+    "figure_png",
 ]

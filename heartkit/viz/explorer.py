@@ -417,7 +417,7 @@ class HandleExplorer:
         m.scalar_range = self._clim
         m.lookup_table.cmap = self._cmap
         m.lookup_table.scalar_range = self._clim
-        self._caption.SetText(2, f"{self.space_name}\ncolour: {self._title}")  # upper-left corner
+        self._caption.SetText(1, f"{self.space_name}\ncolour: {self._title}")  # lower-right corner (the web view puts its toolbar on top)
 
     def _ensure_plotter(self):
         if self._plotter is not None:
@@ -427,9 +427,9 @@ class HandleExplorer:
         p = pv.Plotter(off_screen=not self.live, notebook=self.live, window_size=self.window_size)
         self._actor = p.add_mesh(self.mesh, scalars="value", clim=self._clim, cmap=self._cmap,
                                  smooth_shading=True, scalar_bar_args={"title": " ", "vertical": False,
-                                 "position_x": 0.25, "position_y": 0.02, "width": 0.5, "height": 0.07,
+                                 "position_x": 0.16, "position_y": 0.02, "width": 0.46, "height": 0.07,
                                  "label_font_size": 11, "n_labels": 5, "fmt": "%.3g"})
-        self._caption = p.add_text(" ", position="upper_left", font_size=9, color="black")
+        self._caption = p.add_text(" ", position="lower_right", font_size=9, color="black")
         p.add_mesh(self.controls, color="dimgray", point_size=7, render_points_as_spheres=True, pickable=False)
         p.add_mesh(self.chosen, color="gold", point_size=16, render_points_as_spheres=True, pickable=False)
         p.view_vector((0.3, 1.0, 0.15), viewup=(0, 0, 1))  # from the front (+y anterior), head up
@@ -471,6 +471,9 @@ class HandleExplorer:
             p = self._ensure_plotter()
             self._enable_picking(p)
             self._viewer = p.show(jupyter_backend="trame", return_viewer=True)
+            w, h = (int(v) for v in p.window_size)
+            if hasattr(self._viewer, "layout"):  # the view's iframe takes the plotter's size, not a default box
+                self._viewer.layout.width, self._viewer.layout.height = f"{w + 8}px", f"{h + 8}px"
             self._panel = build_panel(self, self._viewer)
         return self._panel
 

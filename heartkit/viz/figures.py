@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import io
 
-__all__ = ["show_figure"]
+__all__ = ["show_figure", "figure_png", "interactive_figure"]
 
 
 def show_figure(fig=None, dpi: int = 100):
@@ -37,3 +37,40 @@ def show_figure(fig=None, dpi: int = 100):
         return data
     display(Image(data=data))
     return None
+
+
+def figure_png(fig, dpi: int = 100) -> bytes:
+    """A matplotlib figure as PNG bytes (tight bounding box), then closed."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def interactive_figure(draw, dpi: int = 100, **controls):
+    """Widgets that redraw one picture: ``draw(**values)`` returns a matplotlib figure for the controls' values.
+
+    The picture is an ``ipywidgets.Image`` whose PNG is replaced at every change (no ``Output`` area:
+    the figure does not pile up below the controls, and a notebook runner never has to answer widget
+    messages while a cell runs). Its first picture is drawn at once, so a saved notebook keeps it.
+
+    Args:
+        draw: ``(**values) -> matplotlib.figure.Figure``.
+        dpi: the picture's resolution.
+        **controls: ``name=ipywidgets`` value widget (a slider, a dropdown ...), passed to ``draw`` by name.
+    Returns:
+        an ``ipywidgets.VBox`` (the controls in a row, the picture under them); display it.
+    """
+    import ipywidgets as widgets
+
+    picture = widgets.Image(format="png")
+
+    def redraw(_change=None):
+        picture.value = figure_png(draw(**{k: c.value for k, c in controls.items()}), dpi)
+
+    for c in controls.values():
+        c.observe(redraw, names="value")
+    redraw()
+    return widgets.VBox([widgets.HBox(list(controls.values())), picture])

@@ -27,8 +27,11 @@ def build_panel(explorer, view):
                          continuous_update=False, layout=lay)
     axes = ("x (R)", "y (A)", "z (S)") if ex.units == "mm" else ("i", "j", "k")
     step = ex.max_offset / 100.0
-    xyz = [w.FloatSlider(value=0.0, min=-ex.max_offset, max=ex.max_offset, step=step, description=f"{a} {ex.units}",
-                         continuous_update=True, readout_format=".2f", layout=lay) for a in axes]
+    # the sliders start at the chosen control's current offset (a script may have moved it already), so
+    # dragging one axis keeps the other two where they are
+    start = [float(max(min(v, ex.max_offset), -ex.max_offset)) for v in ex.offset()]
+    xyz = [w.FloatSlider(value=v, min=-ex.max_offset, max=ex.max_offset, step=step, description=f"{a} {ex.units}",
+                         continuous_update=True, readout_format=".2f", layout=lay) for a, v in zip(axes, start)]
     color = w.ToggleButtons(options=list(COLOR_MODES), value=ex.color_mode, description="colour")
     reset = w.Button(description="reset", icon="undo", button_style="warning")
     status = w.HTML(value=f"<code>{ex.status()}</code>")

@@ -1,413 +1,589 @@
-"""Write notebooks/06_evaluating_meshes.ipynb (outputs stripped). Run: ``.venv/bin/python notebooks/_src/make_06.py``."""
+"""Write notebooks/06_training_on_a_cpu.ipynb and its solutions notebook (outputs stripped).
+
+Run: ``.venv/bin/python notebooks/_src/make_06.py``; it writes
+
+* ``notebooks/06_training_on_a_cpu.ipynb`` (the course notebook), and
+* ``notebooks/solutions/06_training_on_a_cpu_solutions.ipynb`` (worked solutions of its exercises).
+
+Both have one code cell tagged ``parameters`` (papermill's convention) holding every size and iteration knob.
+"""
 
 from __future__ import annotations
 
 import sys
+import textwrap
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import CLEANUP, DATA, MODEL, SETUP, TINY_CONFIG, code, md, write  # noqa: E402
+from common import SETUP_COURSE, cite, code, md, parameters, write  # noqa: E402
+
+#: citations of docs/method.md, filled into the markdown cells by ``_cite``
+CITES = {"{M_LOSSES}": cite("losses"), "{M_TRAINING}": cite("training"), "{M_NETWORK}": cite("network"),
+         "{M_BIHARMONIC}": cite("biharmonic")}
+
+
+def _cite(cells):
+    for c in cells:
+        if c.cell_type == "markdown":
+            for k, v in CITES.items():
+                c.source = c.source.replace(k, v)
+    return cells
+
+
+PARAMETERS = '''
+TRAIN_CASES = 6          # CT cases of data_synthetic/ct the short run trains on
+VAL_CASES = 2            # further CT cases it validates on after each epoch (0: it monitors the training loss)
+SIZE = 64                # the model's input cube for the short run: SIZE^3 voxels
+EPOCHS = 40              # epochs of the short run (one epoch = one pass over the training cases) ...
+MINUTES = 4.0            # ... or this many minutes of training, whichever ends first (None: no time limit)
+VIEW_SIZE = 64           # the cube of the samples looked at in sections 1-2
+THREADS = 2              # CPU threads for training (and everything else torch does)
+WORK = None              # folder for the run and a copy of the space; None: a temporary folder, removed at the end
+'''
+
+#: the scratch folder, the deformation space as a file (the trainer reads it) and a small model's config
+SCRATCH_AND_SPACE = '''
+import shutil
+
+from heartkit.space import default_space
+
+TEMPORARY = WORK is None
+WORK = Path(tempfile.mkdtemp(prefix="heartkit_nb05_")) if TEMPORARY else Path(WORK)
+space = default_space("wh")                          # the committed template's space (built once, then cached)
+SPACE_FILE = WORK / "space.npz"
+space.save(SPACE_FILE, compress=False)               # the trainer reads the space from a file
+print(space.template.name, space.template.n_vertices, "vertices, handle sets", space.counts, "| scratch:", WORK)
+
+
+def small_config(train_cases, val_cases, size, epochs, minutes=None, augment=True):
+    """A config for heartkit.training.train: a small model (0.24 M parameters) on a few cases."""
+    return {
+        "data": {"train": [str(c) for c in train_cases], "val": [str(c) for c in val_cases] or None,
+                 "size": size, "max_points": 1500},
+        "space": str(SPACE_FILE),
+        "model": {"encoder_widths": [4, 8, 16, 32, 32], "decoder_widths": [16, 8, 4, 4],
+                  "gcn_hidden": [32, 16, 8], "gcn_bridge": [16, 8], "gcn_res_blocks": 1,
+                  "fourier_features": 32, "dropout": 0.0},
+        "augment": {"enabled": bool(augment), "crop_prob": 0.0, "elastic_prob": 0.0},
+        "optim": {"lr": 3e-3},
+        "train": {"epochs": epochs, "max_minutes": minutes, "num_threads": THREADS,
+                  "monitor": "val_loss" if val_cases else "train_loss", "early_stopping": None,
+                  "deterministic": False, "seed": 0},
+    }
+'''
+
+READ_LOG = '''
+import csv
+
+
+def read_log(path):
+    """log.csv of a run as a list of {column: float} rows, one per epoch."""
+    with open(path, newline="") as f:
+        return [{k: float(v) for k, v in r.items() if v not in ("", None)} for r in csv.DictReader(f)]
+'''
 
 cells = [
     md(r"""
-    # 06 · Evaluating meshes
+    # 06 · Training on a CPU
 
-    A whole-heart mesh for simulation has to be *right* (close to the anatomy) and *usable* (flat inlet and
-    outlet caps, walls at right angles to them, no faces crossing each other). This notebook measures both on
-    the committed synthetic cohort `data_synthetic/`, with the numbers the paper reports (Kong & Shadden 2022),
-    all computed by `heartkit.metrics` on meshes in world millimetres:
+    The network of notebook 05 learns to deform the whole-heart template onto an image. This notebook walks
+    through what training needs and does, with the library doing the work (`heartkit.data`,
+    `heartkit.losses`, `heartkit.training`, `heartkit.prediction`; the method: {M_TRAINING}).
 
-    1. predict every case of `data_synthetic/` with the pretrained model;
-    2. the paper-style **metric tables** (Dice, Hausdorff, ASSD, intersections, caps);
-    3. **surface-distance maps**: where on the mesh the error is;
-    4. **caps** and their planarity, next to the template's own values;
-    5. **self-intersections**, and a deliberately folded mesh to see the detector work;
-    6. a **4D sequence**: one mesh per phase with the same vertices, and its volume curves (ejection fraction);
-    7. a **wide field of view**: the coarse pass that finds the heart, then the fine pass that meshes it.
+    **Goals.** After this notebook you can
 
-    With `HEARTKIT_FAST=1` (tests, CI) fewer cases are evaluated.
+    * turn a case on disk into a training sample (a normalised cube with its ground-truth surface points) and
+      say in which frame each part lives;
+    * explain why an augmentation must move image, labels, surface points and normals *together*, and check
+      that it does, with a number;
+    * name every term of the loss of Kong & Shadden (IEEE TMI 2022) with its formula and its `log.csv` column;
+    * run `heartkit.training.train` yourself, read its loss curves and its run folder;
+    * load the pretrained model and mesh a held-out image with it.
+
+    The cell tagged `parameters` below holds every size and iteration knob; smaller values run faster.
     """),
-    code(SETUP),
-    code(DATA.replace("{prefix}", "heartkit_nb06_")),
-    code(MODEL),
+    parameters(PARAMETERS),
+    code(SETUP_COURSE),
     md(r"""
-    ## The model
+    ## 1 · From a case on disk to a training sample
 
-    The pretrained model (`pretrained/model.pt`, trained by `make demo` on other synthetic subjects than these)
-    is loaded with its deformation space; `Predictor.from_checkpoint` checks the space's hash against the one
-    the checkpoint records. When `pretrained/` is not there yet, a small model is trained here for a few
-    steps instead: every number below is then that of a nearly untrained network (meshes close to the
-    template), which still exercises every metric.
+    A *case* is a folder with `image.nii.gz`, `label.nii.gz` and `truth.vtp` (the ground-truth surfaces in world
+    mm). `heartkit.data.CaseDataset` reads it once and caches it, then builds every sample on the model's input
+    **cube**: an isotropic $S^3$ grid centred on the image, covering its longest extent, with the grid frame
+    $g \in [-1, 1]^3$ (`heartkit.frames`, {M_TRAINING}):
+
+    $$x_{\text{world}} = c + \tfrac{e}{2}\, g, \qquad \text{spacing} = \frac{e}{S - 1},$$
+
+    ($c$ the cube's centre, $e$ its extent in mm). Intensities are normalised to $[-1, 1]$ (Kong & Shadden 2022):
+    CT $I' = \operatorname{clip}(I, -750, 750) / 750$ (HU), MR by its 20th-99th percentiles. The ground-truth
+    points and normals are expressed in the same grid frame, so image, labels and surfaces share one
+    coordinate system, and the cube is kept with every sample to map predictions back to millimetres.
     """),
-    code(TINY_CONFIG),
     code(r"""
-    from heartkit.prediction import Predictor
+    from heartkit.data import CaseDataset
+    from heartkit.frames import Cube
 
-    if HAVE_PRETRAINED:
-        predictor = Predictor.from_checkpoint(PRETRAINED, space=space)
-        MODEL_NAME = "pretrained model"
-        print("loaded", PRETRAINED)
-    else:
-        from heartkit.training import train
-
-        print("No pretrained/model.pt yet: training a small stand-in model for a few steps "
-              "(its meshes are rough; the metrics below are those of that model).")
-        cases = sorted(p.parent for p in (DATA / "ct").glob("*/image.nii.gz"))
-        cfg = tiny_config(cases[:2], [], 32, 6 if FAST else 30)
-        import matplotlib
-        backend = matplotlib.get_backend()
-        summary = train(cfg, WORK / "fallback_run")
-        plt.switch_backend(backend)                        # the trainer selects Agg for its loss_curve.png
-        predictor = Predictor.from_checkpoint(WORK / "fallback_run" / "best.pt", space=space)
-        MODEL_NAME = f"stand-in model ({summary['steps']} steps)"
-    print(f"{MODEL_NAME}: input {predictor.size}^3, {sum(p.numel() for p in predictor.model.parameters()):,} parameters")
+    CASES = sorted(p.parent for p in (DATA / "ct").glob("*/image.nii.gz"))   # data_synthetic/ct: 8 CT cases
+    case = CASES[0]
+    plain = CaseDataset(case, size=VIEW_SIZE)[0]
+    cube = Cube.from_dict(plain["cube"])
+    for k in ("image", "occupancy", "labels", "gt_points", "gt_normals", "gt_region"):
+        v = plain[k]
+        print(f"{k:11s} {str(tuple(v.shape)):18s} {str(v.dtype):14s} range [{float(v.min()):.3g}, {float(v.max()):.3g}]")
+    print(f"cube: centre {np.round(cube.center, 1)} mm, extent {cube.extent:.1f} mm, spacing {cube.spacing:.2f} mm")
     """),
     md(r"""
-    ## 1 · Predicting `data_synthetic/`
+    ## 2 · Augmentation: image, labels and surfaces move together
 
-    `predict_file` resamples each image onto the model's cube, runs the three deformation blocks and keeps
-    the cube, so every mesh comes back in the image's world millimetres with the template's ids
-    (`RegionId`, cap `Face_ID`, wall `Side_ID`). `Prediction.write` saves each block's two meshes, $V = W P$
-    (`mesh_block3.vtp`, smooth by construction) and $S$ (`mesh_S_block3.vtp`, every vertex predicted), the
-    layout `heartkit evaluate` reads. The cropped CT cases have a slab of the image cut off, but their
-    ground truth is the whole heart: the model has to complete what it cannot see.
+    Every spatial augmentation is a smooth invertible map $T$ of the grid frame sending a point of the anatomy
+    $x$ to its place in the augmented sample $y = T(x)$ (`heartkit/data/augment.py`): a random affine
+    (scale, rotation, shear, translation), a B-spline elastic warp and a random crop, in that order. The three
+    parts of a sample transform differently, and all three must agree:
+
+    | what | how it moves | why |
+    |---|---|---|
+    | image, labels | resampled through the inverse: $I'(y) = I(T^{-1}(y))$ | pull-back: every output voxel asks where it came from |
+    | surface points | pushed forward: $p' = T(p)$ | points are not on a grid |
+    | normals | inverse transpose of the Jacobian: $n' \propto J_T(p)^{-\top} n$ | keeps them perpendicular to the moved surface |
+    | intensity | $I' \leftarrow a I' + b$, $a \sim U[0.9, 1.1]$, $b \sim U[-0.1, 0.1]$ | scanner and contrast variation |
+
+    If the surfaces did not move with the image, the loss would teach the network to put the heart where it is
+    *not*: the augmentation would be label noise, not extra data. A crop shrinks the field of view but keeps the
+    **uncropped** ground truth, so the network learns to complete a heart cut by the image border
+    (the loss ignores predicted faces outside the ground truth's box, Kong & Shadden 2022).
+
+    Below: the same case, un-augmented and at three epochs (each `(seed, epoch, index)` draws its own
+    reproducible augmentation). The ranges are a little stronger than the training defaults, so the motion is
+    visible. Dots: ground-truth surface points within half a voxel of the shown axial slice; lines: the
+    label boundaries of that slice.
     """),
     code(r"""
-    SPLITS = {"ct": "CT", "mr": "MR", "ct_cropped": "CT, cropped"}
-    N_PER_SPLIT = 2 if FAST else None                     # fast mode: the first cases of each split
-    PRED = WORK / "predictions"
-    cases_of = {s: sorted(p.parent for p in (DATA / s).glob("*/image.nii.gz"))[:N_PER_SPLIT] for s in SPLITS}
-    if FAST:
-        cases_of["mr"] = cases_of["mr"][:1]
-        cases_of["ct_cropped"] = cases_of["ct_cropped"][:1]
-    predictions, seconds = {}, []
-    for split, cases in cases_of.items():
-        for c in cases:
-            p = predictor.predict_file(c / "image.nii.gz")
-            p.write(PRED / split / c.name)
-            predictions[(split, c.name)] = p
-            seconds.append(p.seconds)
-    print(f"{len(seconds)} images meshed, {np.mean(seconds):.2f} s per volume (network only) on {predictor.model.device}")
-    print({s: [c.name for c in cs] for s, cs in cases_of.items()})
+    from heartkit.data import AugmentConfig, augmentation_rng, sample_augmentation
+    from heartkit.viz import STRUCTURE_COLORS
+
+    aug_cfg = AugmentConfig(scale=[0.85, 1.05], rotation_deg=10.0, shear=0.05, translation=0.05,
+                            elastic_prob=1.0, elastic_sigma=0.04, crop_prob=0.5)
+    aug_ds = CaseDataset(case, size=VIEW_SIZE, augment=aug_cfg, seed=3)
+
+
+    def draw_sample(ax, sample, title):
+        S = sample["image"].shape[-1]
+        k = S // 2
+        img, lab = sample["image"][0].numpy(), sample["labels"].numpy()
+        ax.imshow(img[:, :, k].T, cmap="gray", origin="lower", vmin=-1, vmax=1)
+        for r, col in STRUCTURE_COLORS.items():
+            m = (lab[:, :, k] == r).T
+            if m.any():
+                ax.contour(m.astype(float), levels=[0.5], colors=[col], linewidths=0.8)
+        u = (sample["gt_points"].numpy() + 1.0) * 0.5 * (S - 1)       # grid -> voxel index of this cube
+        near = np.abs(u[:, 2] - k) < 0.5
+        reg = sample["gt_region"].numpy()[near]
+        ax.scatter(u[near, 0], u[near, 1], s=2, c=[STRUCTURE_COLORS[int(r)] for r in reg], edgecolors="none")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlim(0, S - 1); ax.set_ylim(0, S - 1); ax.set_axis_off()
+
+
+    def describe(aug):
+        parts = []
+        for m in aug.maps:
+            if m.describe()["kind"] == "affine":
+                parts.append(f"affine x{np.cbrt(np.linalg.det(m.A)):.2f}")
+            else:
+                parts.append("elastic")
+        if aug.box is not None:
+            parts[-1] = "crop"                       # the crop is the last (axis-aligned) map
+        return " + ".join(parts) + f"\nI' = {aug.scale:.2f} I + {aug.shift:+.2f}"
+
+
+    EPOCHS_SHOWN = (0, 1, 2)
+    samples, augs = [], []
+    for e in EPOCHS_SHOWN:
+        aug_ds.set_epoch(e)
+        samples.append(aug_ds[0])
+        augs.append(sample_augmentation(aug_cfg, augmentation_rng(aug_ds.seed, e, 0)))
+    fig, axs = plt.subplots(1, 4, figsize=(13, 3.6))
+    draw_sample(axs[0], plain, "original")
+    for ax, e, s, a in zip(axs[1:], EPOCHS_SHOWN, samples, augs):
+        draw_sample(ax, s, f"epoch {e}: {describe(a)}")
+    fig.tight_layout()
+    show_figure(fig)
     """),
     md(r"""
-    ## 2 · The metric tables
+    ### Do the moved surfaces still lie on the moved labels?
 
-    `heartkit.metrics.evaluate_dirs` compares each predicted folder with its truth folder (`label.nii.gz`,
-    `truth.vtp`) and `summary_table` lays the result out like the paper's tables (mean ± std over cases,
-    per structure and whole heart, `WH`):
-
-    | metric | definition |
-    |---|---|
-    | Dice | $\frac{2\,\lvert A \cap B\rvert}{\lvert A\rvert + \lvert B\rvert}$ on the truth label grid; the mesh is rasterised by winding numbers (`mesh_to_labels`) |
-    | Hausdorff (mm) | $\max\big(\max_{a} d(a, B),\ \max_{b} d(b, A)\big)$, $d$ from each vertex to the other *surface* |
-    | ASSD (mm) | $\frac{\sum_a d(a, B) + \sum_b d(b, A)}{\lvert A\rvert + \lvert B\rvert}$ |
-    | self-intersecting faces (%) | faces crossing another face of the same structure, $\times 100 / \lvert F_r\rvert$ |
-    | faces crossing another structure (%) | faces of $r$ crossing any face of the other structures |
-    | cap coplanarity (mm) | mean distance of a cap's vertices to their least-squares plane |
-    | cap-wall orthogonality | area-weighted mean $\lvert\langle n_f, \bar n_{\text{cap}}\rangle\rvert$ over the wall faces next to the cap: 0 = right angle |
-    """),
-    code(r"""
-    import json
-
-    from heartkit.metrics import evaluate_dirs, summary_table
-
-    KINDS = ("S",) if FAST else ("S", "V")
-    rows_of = {}
-    for split, cases in cases_of.items():
-        rows = []
-        for c in cases:     # one case folder at a time: fast mode evaluates only some of each cohort
-            rows += evaluate_dirs(PRED / split / c.name, c, blocks=(3,), kinds=KINDS)
-        rows_of[split] = rows
-        table = summary_table(rows).replace("# Evaluation summary", f"### {SPLITS[split]}: {MODEL_NAME}", 1)
-        display(Markdown(table.replace("\n## ", "\n#### ")))
-    wh = {s: float(np.mean([r["dice.WH"] for r in rows if r["mesh"] == "S"])) for s, rows in rows_of.items()}
-    print("mean whole-heart Dice of S:", {s: round(v, 3) for s, v in wh.items()})
-    recorded = {}
-    if HAVE_PRETRAINED and (PRETRAINED.parent / "metrics.json").exists():
-        recorded = json.loads((PRETRAINED.parent / "metrics.json").read_text()).get("data_synthetic", {})
-    for split, rows in rows_of.items():           # the same numbers pretrained/metrics.json recorded when exported
-        for r in rows:
-            key = f"{split}/{r['case']}"
-            if r["mesh"] == "S" and key in recorded:
-                print(f"{key}: whole-heart Dice of S {r['dice.WH']:.4f} here, {recorded[key]:.4f} recorded in metrics.json")
-    """),
-    md(r"""
-    With the pretrained model, compare with `pretrained/metrics.json` (the demo's held-out test subjects)
-    and, in shape, with the paper's real-data numbers (WH Dice of $S$ 0.92 on CT, 0.87 on MR, self-intersections
-    about 0.02 %). Synthetic phantoms are easier than real scans, but the model here is also much smaller
-    and trained for minutes on a CPU.
-
-    ## 3 · Where is the error? Surface-distance maps
-
-    A table hides *where* a mesh is wrong. The directed distance from each predicted vertex $v$ of
-    structure $r$ to the truth surface $T_r$ of the same structure,
-
-    $$d(v, T_r) = \min_{y \in T_r} \lVert v - y\rVert_2 \quad \text{(mm, point-to-triangle, libigl AABB tree)},$$
-
-    coloured on the mesh, shows it (`heartkit.metrics.distance.directed_distances`). The other direction,
-    truth vertices to the prediction, shows what the prediction misses. Their maximum over both directions
-    is the Hausdorff distance, their pooled mean the ASSD.
-    """),
-    code(r"""
-    from heartkit.io import read_mesh
-    from heartkit.labels import STRUCTURES
-    from heartkit.metrics import read_surface
-    from heartkit.metrics.distance import directed_distances
-    from heartkit.viz import show
-
-    split, case = "ct", cases_of["ct"][0]
-    pred_mesh = predictions[(split, case.name)].mesh(-1, "S")
-    truth = read_surface(case / "truth.vtp")
-    truth_mesh = read_mesh(case / "truth.vtp")
-
-
-    def per_structure_distance(points, region, target):
-        # (n,) distance (mm) from each point to the target surface of its own structure
-        d = np.full(len(points), np.nan)
-        for r in target.structures:
-            ids = np.flatnonzero(region == r)
-            if len(ids):
-                d[ids] = directed_distances(points[ids], *target.part(r))
-        return d
-
-
-    pred_surface = read_surface(PRED / split / case.name / "mesh_S_block3.vtp")
-    d_pred = per_structure_distance(np.asarray(pred_mesh.points), np.asarray(pred_mesh.point_data["RegionId"]), truth)
-    d_truth = per_structure_distance(np.asarray(truth_mesh.points), np.asarray(truth_mesh.point_data["RegionId"]), pred_surface)
-    pred_mesh.point_data["distance_mm"] = d_pred
-    truth_mesh.point_data["distance_mm"] = d_truth
-    CLIM = (0.0, float(np.nanpercentile(np.r_[d_pred, d_truth], 98)))
-
-    lines = ["| structure | mean pred→truth (mm) | 95th pct | max | mean truth→pred (mm) | max |", "|---|---|---|---|---|---|"]
-    reg_p, reg_t = pred_mesh.point_data["RegionId"], truth_mesh.point_data["RegionId"]
-    for r, name in STRUCTURES.items():
-        a, b = d_pred[reg_p == r], d_truth[reg_t == r]
-        if len(a) and len(b):
-            lines.append(f"| {name} | {a.mean():.2f} | {np.percentile(a, 95):.2f} | {a.max():.2f} | {b.mean():.2f} | {b.max():.2f} |")
-    display(Markdown("\n".join(lines)))
-    row = next(r for r in rows_of["ct"] if r["case"] == case.name and r["mesh"] == "S")
-    print(f"LV: max over both directions {max(d_pred[reg_p == 3].max(), d_truth[reg_t == 3].max()):.2f} mm "
-          f"= Hausdorff in the table {row['hd.LV']:.2f} mm")
-    """),
-    code(r"""
-    show(pred_mesh, views=("anterior", "posterior"), scalars="distance_mm", cmap="magma", clim=CLIM,
-         window_size=(380, 380), titles=[f"{case.name} prediction -> truth (mm), anterior", "posterior"])
-    """),
-    code(r"""
-    show(truth_mesh, views=("anterior", "posterior"), scalars="distance_mm", cmap="magma", clim=CLIM,
-         window_size=(380, 380), titles=["truth -> prediction (mm), anterior", "posterior"])
-    """),
-    md(r"""
-    ## 4 · Caps and their planarity
-
-    The vessel ends of the template (pulmonary veins and venae cavae into the atria, aortic and pulmonary
-    outlets) are **caps**: faces tagged with a `Face_ID` in the template and therefore in every predicted mesh.
-    A CFD solver puts its inflow and outflow conditions there, so a cap should be flat and the vessel wall next
-    to it (the `Side_ID` rings) should meet it at a right angle. For a cap with vertices $x_i$, centroid
-    $\bar x$ and least-squares plane normal $u$ (the last right singular vector of $[x_i - \bar x]$),
-
-    $$\text{coplanarity} = \frac{1}{m}\sum_i \lvert\langle x_i - \bar x, u\rangle\rvert \ \text{(mm)}, \qquad
-    \text{CWO} = \frac{\sum_{f \in \text{wall}} a_f \lvert\langle n_f, \bar n_{\text{cap}}\rangle\rvert}{\sum_f a_f}.$$
-
-    The template's own values are the reference the demo reports next to its predictions. Training has explicit
-    cap terms (notebook 05), so a trained model can make caps flatter than the template's own, which were cut
-    from a smoothed marching-cubes surface; the smooth handle mesh $V$ and the free mesh $S$ can differ.
+    A number instead of a picture: the distance $d(p', \partial L')$ from each moved ground-truth point to the
+    moved label boundary (marching cubes of each structure's label, `heartkit.metrics.surface_from_labels`;
+    point-to-triangle distances, `heartkit.metrics.distance.directed_distances`), in cube voxels. Points outside a
+    crop's field of view have no label boundary to lie on and are left out. For contrast, the same for the
+    **un-moved** points against the moved labels: what training would see if the surfaces were forgotten.
     """),
     code(r"""
     from heartkit.frames import grid_to_world
-    from heartkit.metrics import cap_coplanarity, cap_wall_orthogonality
+    from heartkit.metrics import surface_from_labels
+    from heartkit.metrics.distance import directed_distances
 
-    tpl = space.template
-    F, FR, CAP, WALL = tpl.faces, tpl.face_region, tpl.cap_id, tpl.wall_id
-    pred = predictions[(split, case.name)]
-    meshes = {"template": grid_to_world(tpl.vertices, tpl.cube),
-              "S": grid_to_world(pred.blocks[-1]["S"], pred.cube),
-              "V": grid_to_world(pred.blocks[-1]["V"], pred.cube)}
-    cop = {k: cap_coplanarity(v, F, CAP, FR) for k, v in meshes.items()}
-    cwo = {k: cap_wall_orthogonality(v, F, CAP, WALL, FR) for k, v in meshes.items()}
-    lines = ["| cap | coplanarity (mm): template | S | V | CWO: template | S | V |", "|---|---|---|---|---|---|---|"]
-    for key in cop["template"]:
-        lines.append(f"| {key} | " + " | ".join(f"{cop[k][key]:.3f}" for k in meshes) + " | "
-                     + " | ".join(f"{cwo[k][key]:.3f}" for k in meshes) + " |")
-    lines.append("| **mean** | " + " | ".join(f"**{np.mean(list(cop[k].values())):.3f}**" for k in meshes) + " | "
-                 + " | ".join(f"**{np.mean(list(cwo[k].values())):.3f}**" for k in meshes) + " |")
+
+    def boundary_gap_vox(sample, points_grid, regions, keep=None):
+        # mean distance (cube voxels) of grid-frame points to their own structure's label boundary
+        c = Cube.from_dict(sample["cube"])
+        surf = surface_from_labels(sample["labels"].numpy(), c.affine)
+        pts = grid_to_world(points_grid, c)
+        keep = np.ones(len(pts), bool) if keep is None else keep
+        d = [directed_distances(pts[keep & (regions == r)], *surf.part(r))
+             for r in surf.structures if (keep & (regions == r)).any()]
+        return float(np.concatenate(d).mean() / c.spacing)
+
+
+    vox = 2.0 / (VIEW_SIZE - 1)
+    print("epoch | moved points -> moved labels | un-moved points -> moved labels  (mean, voxels)")
+    for e, s, a in zip(EPOCHS_SHOWN, samples, augs):
+        reg = s["gt_region"].numpy()
+        p = s["gt_points"].numpy()
+        keep = None if a.box is None else np.all((p > a.box[0] + vox) & (p < a.box[1] - vox), axis=1)
+        moved = boundary_gap_vox(s, p, reg, keep)
+        still = boundary_gap_vox(s, plain["gt_points"].numpy(), reg, keep)
+        print(f"  {e}   | {moved:28.2f} | {still:.2f}")
+    print("original: points -> labels", round(boundary_gap_vox(plain, plain["gt_points"].numpy(), plain["gt_region"].numpy()), 2))
+    """),
+    md(r"""
+    The moved points sit well within half a voxel of the moved boundaries, about as close as the un-augmented
+    points sit to their own labels (a voxel mask's marching-cubes surface is itself a fraction of a voxel
+    coarse); the un-moved points are many times farther off.
+
+    ## 3 · The loss
+
+    `heartkit.losses.total_loss` ({M_LOSSES}) compares each deformation block's two meshes, $S$ (every vertex
+    predicted) and $V = W P$ (the handles' mesh), with the ground truth **per structure** $r$, in the grid frame.
+    Predicted faces $f$ have centroids $c_f$ and unit normals $n_f$; ground-truth points $g$ have normals $n_g$;
+    $\hat g(f)$ is the ground-truth point nearest to $c_f$ and $\hat f(g)$ the face nearest to $g$.
+
+    | term (log.csv column) | formula | what it does |
+    |---|---|---|
+    | point $P_r$ (`b2/point_S`, `b2/point_V`) | $\operatorname{mean}_{g}\lVert g - c_{\hat f(g)}\rVert^2 + \operatorname{mean}_{f \in K}\lVert c_f - \hat g(f)\rVert^2 + 2\operatorname{mean}_{f \in K \cap \mathcal W}\lVert c_f - \hat g(f)\rVert^2$ | Chamfer distance both ways: every truth point is covered and no face strays; $K$: faces inside the truth's bounding box (cropped images), $\mathcal W$: vessel-wall faces next to caps, weighted extra |
+    | normal $N_r$ (`b2/normal_S`, ...) | the same three means of $\lVert n_g - n_{\hat f(g)}\rVert^2$ and $\lVert n_f - n_{\hat g(f)}\rVert^2$ | smooth, correctly oriented surfaces (a flipped face costs 4) |
+    | combination | $(10 P_r)^{0.3}\,(10 N_r)^{0.46}$ | geometric mean: neither term can be traded off to zero |
+    | cap coplanarity (`b2/coplanar`) | $\frac{1}{\lvert C\rvert}\sum_{f \in C}\lVert n_f - \bar n_C\rVert^2$, $\bar n_C$ the mean of the cap's unit normals | flat vessel caps (inlets and outlets for CFD) |
+    | cap-wall orthogonality (`b2/orthogonal`) | $\frac{1}{\lvert W_C\rvert}\sum_{f \in W_C}\lvert\langle n_f, \bar n_C\rangle\rvert$, $W_C$ the wall ring next to the cap | the vessel wall meets its cap at a right angle |
+    | caps, in the sum | $20\,(\text{coplanar} + 0.5\,\text{orthogonal})$ per structure | |
+    | consistency (`b2/consistency`) | $\frac1n \sum_i \lVert S_i - V_i\rVert^2$ (inside $P_r$, weight 0.5) | $S$ stays reachable by the smooth handle space $V = W S[\text{handles}]$ (on in heartkit; the original switched it off by accident) |
+    | segmentation (`seg`) | $\text{BCE}(\sigma(z), o) + 1 - \frac{2\sum \sigma(z)\, o + 1}{\sum \sigma(z) + \sum o + 1}$, $\times 100$ | the auxiliary U-Net head's heart occupancy $o$: dense image supervision for the encoder |
+
+    Each block's mesh loss sums the structures, with $V$ and $S$ weighted 0.5 each; the blocks are weighted
+    1, 1, 2 (last block most):
+
+    $$\mathcal L = \sum_{k=1}^{3} w_k \sum_r \Big[(10 P_r)^{0.3}(10 N_r)^{0.46} + 20\, C_r\Big] + 100\, \mathcal L_{\text{seg}}.$$
+    """),
+    md(r"""
+    ## 4 · A short training run
+
+    `heartkit.training.train(config, run_dir)` ({M_TRAINING}) runs Adam with a learning-rate schedule
+    (`scheduler.kind`: a plateau schedule by default; the demo decays the rate along a cosine over its time budget,
+    $\eta(p) = \eta_{\min} + (\eta_0 - \eta_{\min})\,\tfrac{1}{2}(1 + \cos \pi p)$ with $p$ the fraction of the
+    budget spent), validation after each epoch, early stopping and atomic checkpoints, and writes `log.csv` and
+    `loss_curve.png` at each epoch's end. It is the function behind `heartkit train`.
+
+    Here a **smaller** network (half the default widths or less: 0.24 M parameters instead of 1.9 M) trains on a
+    few CT cases. The call blocks until training is done: a progress bar shows each epoch's steps, one line per
+    epoch reports its losses, and the curves are drawn from `log.csv` at the end. The default config
+    (`heartkit/training/default.yaml`; `make demo` overrides a few values, listed in `heartkit.demo.DemoPlan`) is
+    the same call with more data and minutes.
+    """),
+    code(SCRATCH_AND_SPACE),
+    code(r"""
+    TRAIN, VAL = CASES[:TRAIN_CASES], CASES[TRAIN_CASES:TRAIN_CASES + VAL_CASES]
+    cfg = small_config(TRAIN, VAL, SIZE, EPOCHS, MINUTES)
+    RUN = WORK / "run"
+    print(f"training on {len(TRAIN)} case(s), validating on {len(VAL)}, at {SIZE}^3 for up to {EPOCHS} epochs"
+          + (f" or {MINUTES} minutes" if MINUTES else "") + f" -> {RUN}")
+    """),
+    code(READ_LOG + textwrap.dedent(r'''
+    import logging
+    import sys
+
+    from heartkit.training import train
+
+    epochs_log = logging.getLogger("heartkit.training.trainer")   # the trainer logs one line per epoch
+    epochs_log.setLevel(logging.INFO)
+    if not epochs_log.handlers:
+        epochs_log.addHandler(logging.StreamHandler(sys.stdout))
+
+    summary = train(cfg, RUN)                                     # returns when training is done
+    rows = read_log(RUN / "log.csv")
+    print(f"{summary['steps']} steps in {summary['seconds']:.1f} s ({summary['step_seconds_mean']:.2f} s/step) on {summary['device']}")
+    print(f"train loss, epoch 1 -> {len(rows)}: {rows[0]['train_loss']:.4g} -> {rows[-1]['train_loss']:.4g}")
+    print("run folder:", sorted(p.name for p in RUN.iterdir()))
+    ''')),
+    md(r"""
+    The curves: the total loss (log scale) and, to see which terms moved, the segmentation term and the last
+    block's point, normal and cap terms, each divided by its epoch-1 value.
+    """),
+    code(r"""
+    def loss_curves(rows, title):
+        # total loss per epoch (train, and validation when there is one) and four terms relative to epoch 1
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.6))
+        ep = [r["epoch"] for r in rows]
+        for key, label in (("train_loss", "train"), ("val_loss", "validation")):
+            if key in rows[0]:
+                ax1.plot(ep, [r[key] for r in rows], "-o", ms=3, label=label)
+        ax1.set_yscale("log"); ax1.set_xlabel("epoch"); ax1.set_ylabel("total loss"); ax1.grid(alpha=0.3)
+        ax1.set_title(f"{title}: {len(rows)} epochs", fontsize=9); ax1.legend(fontsize=7)
+        for key, label in (("train_seg", "segmentation"), ("train_b2/point_S", "point (block 3, S)"),
+                           ("train_b2/normal_S", "normal (block 3, S)"), ("train_b2/coplanar", "cap coplanarity")):
+            if key in rows[0] and rows[0][key] > 0:
+                ax2.plot(ep, [r[key] / rows[0][key] for r in rows], "-o", ms=3, label=label)
+        ax2.axhline(1.0, color="gray", lw=0.5)
+        ax2.set_xlabel("epoch"); ax2.set_ylabel("term / its epoch-1 value"); ax2.grid(alpha=0.3)
+        ax2.set_title("each term relative to epoch 1", fontsize=9); ax2.legend(fontsize=7)
+        fig.tight_layout()
+        show_figure(fig)
+
+
+    loss_curves(rows, "the short run")
+    """),
+    md(r"""
+    Which terms did the work? The first and last epoch's value of each term of the last block (the mean
+    over the epoch's steps, from `log.csv`):
+    """),
+    code(r"""
+    terms = ["train_loss", "train_seg", "train_b2/mesh", "train_b2/point_S", "train_b2/point_V", "train_b2/normal_S",
+             "train_b2/normal_V", "train_b2/coplanar", "train_b2/orthogonal", "train_b2/consistency"]
+    lines = ["| term | epoch 1 | last epoch | last / first |", "|---|---|---|---|"]
+    for t in terms:
+        if t in rows[0]:
+            a, b = rows[0][t], rows[-1][t]
+            lines.append(f"| `{t[6:] if t != 'train_loss' else 'total'}` | {a:.4g} | {b:.4g} | {b / a if a else float('nan'):.2f} |")
     display(Markdown("\n".join(lines)))
-    print(len(cop["template"]), "caps:", ", ".join(f"{c['name']}" for c in tpl.caps) if tpl.caps else "")
-    """),
-    code(r"""
-    face_id = np.asarray(pred_mesh.cell_data["Face_ID"])
-    body = pred_mesh.extract_cells(np.flatnonzero(face_id == 0))
-    caps = pred_mesh.extract_cells(np.flatnonzero(face_id > 0))
-    show([body, caps], views=("posterior", "superior"), mesh_colors=["lightgray", "crimson"], window_size=(380, 380),
-         titles=["caps (red), posterior", "superior"])
     """),
     md(r"""
-    ## 5 · Self-intersections
+    A short run on a few cases shows that the pieces fit and the loss goes down: the meshes of such a run
+    are still close to the template. Real training needs many cases and many steps (`make demo`: 62
+    cases, batches of 2, for 15 minutes on two cores).
 
-    A mesh whose faces cross each other has no well-defined inside: a tetrahedral mesher refuses it and a
-    simulation cannot run. `self_intersection_pct` tests each structure's surface on its own with libigl's
-    exact CGAL predicates (faces that merely share an edge or vertex do not count):
+    ## 5 · The pretrained model
 
-    $$\%_{\text{self}}(r) = 100\,\frac{\lvert\{f \in F_r : f \cap g \neq \emptyset \text{ for some non-adjacent } g \in F_r\}\rvert}{\lvert F_r\rvert}.$$
-
-    The smooth handle mesh $V = W P$ rarely folds; the per-vertex mesh $S$ can. To see the detector work,
-    we then fold a predicted LV on purpose: a patch of its wall is pushed through the opposite wall.
+    `make demo` trains the default config and commits its best checkpoint to `pretrained/` (`model.pt`
+    with its `config.yaml`, `log.csv`, `loss_curve.png` and test `metrics.json`). A checkpoint records the hash
+    of its deformation space, and `Predictor.from_checkpoint` refuses a space that does not match, so a model
+    can never silently deform the wrong template. Its curves, drawn by the same function as the short run's:
     """),
     code(r"""
-    from heartkit.metrics import self_intersecting_faces, self_intersection_pct
+    from heartkit.prediction import Predictor
 
-    lines = ["| mesh | " + " | ".join(list(STRUCTURES.values()) + ["WH"]) + " |", "|---|" + "---|" * (len(STRUCTURES) + 1)]
-    for kind in ("S", "V"):
-        pct = self_intersection_pct(meshes[kind], F, FR)
-        lines.append(f"| {kind} | " + " | ".join(f"{pct.get(n, float('nan')):.3f}" for n in list(STRUCTURES.values()) + ["WH"]) + " |")
+    PRETRAINED = ROOT / "pretrained" / "model.pt"
+    predictor = Predictor.from_checkpoint(PRETRAINED, space=space)
+    print("loaded", PRETRAINED.relative_to(ROOT), "| model input:", f"{predictor.size}^3,",
+          f"{sum(p.numel() for p in predictor.model.parameters()):,} parameters")
+    recorded = json.loads((PRETRAINED.parent / "metrics.json").read_text())
+    for key in ("ct", "mr"):
+        print(f"recorded whole-heart Dice of S on held-out {key.upper()}: {recorded[key]['dice_s']['WH']:.3f}")
+    loss_curves(read_log(PRETRAINED.parent / "log.csv"), "pretrained/ (make demo)")
+    """),
+    md(r"""
+    ### Meshing one held-out image
+
+    `predict_file` reads the image, resamples it onto the model's cube, runs the network and keeps the cube, so
+    `Prediction.mesh(block, kind)` returns the mesh in the image's world millimetres with the template's
+    structure, cap and wall ids. The contours compare the predicted mesh, rasterised onto the image grid
+    (`heartkit.metrics.mesh_to_labels`, winding numbers), with the truth labels (dashed).
+    """),
+    code(r"""
+    from heartkit.io import read_mesh, read_nifti
+    from heartkit.metrics import dice, mesh_to_labels
+    from heartkit.viz import show
+    from heartkit.viz.contours import contour_figure
+
+    held_out = next(c for c in reversed(CASES) if c not in TRAIN)   # not in the short run's training cases
+    pred = predictor.predict_file(held_out / "image.nii.gz")
+    mesh = pred.mesh(-1, "S")                             # last block, every vertex predicted
+    image, affine = read_nifti(held_out / "image.nii.gz")
+    truth_labels, _ = read_nifti(held_out / "label.nii.gz")
+    pred_labels = mesh_to_labels(np.asarray(mesh.points), pred.template.faces, pred.template.face_region,
+                                 truth_labels.shape, affine)
+    scores = dice(pred_labels, truth_labels)
+    print(f"{held_out.name}: network {pred.seconds:.2f} s, {mesh.n_points} vertices, whole-heart Dice {scores['WH']:.3f}")
+    print("Dice per structure:", {k: round(v, 3) for k, v in scores.items()})
+    show_figure(contour_figure(image, truth_labels, pred_labels, modality="ct",
+                               title=f"{held_out.name}: prediction (colour) vs truth (dashed)"))
+    """),
+    code(r"""
+    truth = read_mesh(held_out / "truth.vtp")
+    show([mesh], views=("anterior", "left-anterior"), window_size=(360, 360),
+         titles=["prediction, anterior", "prediction, left-anterior"])
+    """),
+    code(r"""
+    show([truth], views=("anterior", "left-anterior"), window_size=(360, 360),
+         titles=["truth, anterior", "truth, left-anterior"])
+    """),
+    md(r"""
+    ## What to take away
+
+    * A sample is a cube in the grid frame: image, labels, surface points and normals share it, and the cube maps
+      predictions back to millimetres.
+    * Augmentations pull the image back and push the points forward; normals need the inverse transpose.
+    * The loss is a sum over blocks and structures of $(10P)^{0.3}(10N)^{0.46} + 20\,C$, plus the segmentation head.
+    * `heartkit.training.train` is one call; its run folder (`log.csv`, `best.pt`, `config.yaml`) tells the story.
+
+    Notebook 07 evaluates the pretrained model properly: the paper's metric tables over `data_synthetic/`,
+    surface-distance maps, caps, self-intersections and a beating-heart sequence.
+    """),
+    code(r"""
+    if TEMPORARY:                                         # the run folder and the space copy (~100 MB) were scratch
+        shutil.rmtree(WORK, ignore_errors=True)
+    else:
+        print("kept:", WORK)
+    """),
+    md(r"""
+    ## Exercises
+
+    Worked solutions: `notebooks/solutions/06_training_on_a_cpu_solutions.ipynb`.
+
+    1. **Switch the cap terms off (predict, then check).** Train the small model twice for the same epochs, once as
+       above and once with `cfg["loss"] = {"cap_weight": 0.0}`. Predict what happens to the `b2/coplanar` column of
+       `log.csv` in each run, and to the point term. Check with two short runs.
+    2. **Why the inverse transpose?** Map the unit sphere by a sheared affine $y = A x$. Its true normal at $y$ is
+       $\propto A^{-\top} x$. Compare, in degrees, the naive normal $A n$ and what
+       `heartkit.data.Augmentation.transform_points` returns with that true normal.
+    3. **The cosine schedule by hand.** Write $\eta(p) = \eta_{\min} + (\eta_0 - \eta_{\min})\tfrac12(1 + \cos\pi p)$
+       for a budget of `max_steps` steps and compare it at every step with
+       `heartkit.training.schedule.BudgetCosine`. Where is the rate halfway between $\eta_0$ and $\eta_{\min}$?
+    4. **Which term dominates?** From `pretrained/log.csv` and the weights in `pretrained/config.yaml` (`make demo`
+       changes some defaults: look), split the last block's loss at the first and the last epoch into its cap part
+       $w_{cap}\,(\text{coplanar} + 0.5\,\text{orthogonal})$ (per structure, times the 7 structures) and the rest
+       (the combined point-normal part), next to the segmentation term $w_{seg}\,\mathcal L_{seg}$. Predict first
+       which one is largest at the start and which one falls most.
+    """),
+]
+
+# --------------------------------------------------------------------------- the solutions notebook
+
+solutions = [
+    md(r"""
+    # 06 · Training on a CPU: solutions
+
+    Worked solutions of the exercises at the end of `06_training_on_a_cpu.ipynb`. The setup repeats the cells they
+    need; the cell tagged `parameters` holds the sizes of exercise 1's two runs.
+    """),
+    parameters('''
+    TRAIN_CASES = 2          # CT cases the two runs of exercise 1 train on
+    VAL_CASES = 0            # validation cases (0: none)
+    SIZE = 32                # input cube of the two runs
+    EPOCHS = 3               # epochs of each run
+    MINUTES = None           # time limit of each run (None: none)
+    THREADS = 1              # CPU threads for training (and everything else torch does)
+    WORK = None              # folder for the runs; None: a temporary folder, removed at the end
+    '''),
+    code(SETUP_COURSE),
+    code(SCRATCH_AND_SPACE),
+    code(READ_LOG),
+    md(r"""
+    ## Exercise 1 · Switch the cap terms off
+
+    With the cap terms on ($\times 20$), the coplanarity of the caps is among the first things the network fixes:
+    the template's domes flatten within a few epochs. With `cap_weight = 0` nothing asks for flat caps; the
+    coplanarity only changes as a side effect of fitting the surface, and stays near the template's value. The point
+    term hardly notices: caps are a small part of the surface.
+    """),
+    code(r"""
+    from heartkit.training import train
+
+    CASES = sorted(p.parent for p in (DATA / "ct").glob("*/image.nii.gz"))
+    TRAIN, VAL = CASES[:TRAIN_CASES], CASES[TRAIN_CASES:TRAIN_CASES + VAL_CASES]
+    ratio = {}
+    for cap_weight in (20.0, 0.0):
+        cfg = small_config(TRAIN, VAL, SIZE, EPOCHS, MINUTES)
+        cfg["loss"] = {"cap_weight": cap_weight}
+        run = WORK / f"run_caps_{cap_weight:g}"
+        train(cfg, run)
+        rows = read_log(run / "log.csv")
+        ratio[cap_weight] = {k: rows[-1][f"train_b2/{k}"] / rows[0][f"train_b2/{k}"] for k in ("coplanar", "point_S")}
+        print(f"cap_weight {cap_weight:4g}: coplanar {rows[0]['train_b2/coplanar']:.3f} -> {rows[-1]['train_b2/coplanar']:.3f}, "
+              f"point_S {rows[0]['train_b2/point_S']:.4f} -> {rows[-1]['train_b2/point_S']:.4f} over {len(rows)} epochs")
+    print(f"coplanar last / first: {ratio[20.0]['coplanar']:.2f} with the cap terms, {ratio[0.0]['coplanar']:.2f} without")
+    """),
+    md(r"""
+    ## Exercise 2 · Why the inverse transpose
+
+    A tangent $t$ of the surface maps to $A t$; a normal must stay perpendicular to every moved tangent:
+    $(M n)^\top A t = n^\top M^\top A t = 0$ for all $t \perp n$ holds for $M^\top A = I$, $M = A^{-\top}$.
+    `transform_points` computes $J^\top n$ with $J$ the Jacobian of the *backward* map, which is $A^{-1}$ here.
+    """),
+    code(r"""
+    from heartkit.data.augment import AffineMap, Augmentation
+
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((2000, 3)); x /= np.linalg.norm(x, axis=1, keepdims=True)   # unit sphere: normal = x
+    A = np.array([[1.0, 0.4, 0.0], [0.0, 1.0, 0.3], [0.0, 0.0, 0.8]])                   # shear and squash
+    aug = Augmentation(maps=[AffineMap(A, np.zeros(3))])
+    y, n_kit = aug.transform_points(x, x)
+    true = x @ np.linalg.inv(A)                       # rows: A^{-T} x
+    true /= np.linalg.norm(true, axis=1, keepdims=True)
+    naive = x @ A.T
+    naive /= np.linalg.norm(naive, axis=1, keepdims=True)
+    angle = lambda a, b: np.degrees(np.arccos(np.clip((a * b).sum(1), -1, 1)))
+    print(f"points moved by A: max |y - A x| = {np.abs(y - x @ A.T).max():.1e}")
+    print(f"naive A n: mean {angle(naive, true).mean():.2f} deg, max {angle(naive, true).max():.2f} deg off the true normal")
+    print(f"transform_points: max {angle(n_kit.astype(np.float64), true).max():.3f} deg off the true normal")
+    """),
+    md(r"""
+    ## Exercise 3 · The cosine schedule by hand
+
+    $\eta(p)$ is halfway between $\eta_0$ and $\eta_{\min}$ where $\cos\pi p = 0$: at $p = \tfrac12$, half the budget.
+    """),
+    code(r"""
+    import math
+
+    from heartkit.training.schedule import BudgetCosine
+
+    lr0, lr_min, steps = 3e-3, 1e-5, 200
+    opt = torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))], lr=lr0)
+    sched = BudgetCosine(opt, min_lr=lr_min, max_steps=steps)
+    mine, theirs = [], []
+    for s in range(steps + 1):
+        sched.before_step(s, elapsed=0.0)
+        theirs.append(opt.param_groups[0]["lr"])
+        mine.append(lr_min + (lr0 - lr_min) * 0.5 * (1 + math.cos(math.pi * s / steps)))
+    mine, theirs = np.array(mine), np.array(theirs)
+    half = int(np.argmin(np.abs(mine - (lr0 + lr_min) / 2)))
+    print(f"max |mine - BudgetCosine| = {np.abs(mine - theirs).max():.1e}; halfway rate at step {half} of {steps}")
+    fig, ax = plt.subplots(figsize=(4.5, 3))
+    ax.plot(theirs, label="BudgetCosine"); ax.plot(mine, "--", label="by hand")
+    ax.axvline(half, color="gray", lw=0.5); ax.set_xlabel("step"); ax.set_ylabel("learning rate"); ax.legend(fontsize=8)
+    show_figure(fig)
+    """),
+    md(r"""
+    ## Exercise 4 · Which term dominates?
+
+    `log.csv` holds each term as a mean over the structures, so the cap part of a block's loss is
+    $7\,w_{cap}\,(\text{coplanar} + 0.5\,\text{orthogonal})$ with the mean values; the rest of `b2/mesh` is the combined
+    point-normal part. `make demo` lowers the cap weight to 2 (its `config.yaml`), so the caps are a small part of
+    its loss. At the start the segmentation term, scaled by 100, is the largest; it also falls most, as the head
+    learns the heart's occupancy quickly.
+    """),
+    code(r"""
+    import yaml
+
+    w = yaml.safe_load((ROOT / "pretrained" / "config.yaml").read_text())["loss"]
+    print("pretrained/config.yaml:", {k: w[k] for k in ("cap_weight", "cap_orthogonal_weight", "seg_weight", "block_weights")})
+    rows = read_log(ROOT / "pretrained" / "log.csv")
+    lines = ["| epoch | block-3 mesh | point-normal part | cap part | segmentation |", "|---|---|---|---|---|"]
+    parts = {}
+    for r in (rows[0], rows[-1]):
+        cap = 7 * w["cap_weight"] * (r["train_b2/coplanar"] + w["cap_orthogonal_weight"] * r["train_b2/orthogonal"])
+        parts[int(r["epoch"])] = (r["train_b2/mesh"] - cap, cap, w["seg_weight"] * r["train_seg"])
+        lines.append(f"| {int(r['epoch'])} | {r['train_b2/mesh']:.2f} | " + " | ".join(f"{v:.2f}" for v in parts[int(r["epoch"])]) + " |")
     display(Markdown("\n".join(lines)))
-
-    # fold the predicted LV: push a 12 mm disc of its most anterior wall (fading out by 22 mm) back through the far wall
-    import pyvista as pv
-
-    V_lv, F_lv = pred_surface.part(3)                               # LV blood pool of S, world mm
-    tip = V_lv[np.argmax(V_lv[:, 1])]
-    depth = V_lv[:, 1].max() - V_lv[:, 1].min()
-    w = np.clip((22.0 - np.linalg.norm(V_lv - tip, axis=1)) / 10.0, 0.0, 1.0)
-    folded = V_lv - 1.3 * depth * w[:, None] * np.array([0.0, 1.0, 0.0])
-    hits_before = self_intersecting_faces(V_lv, F_lv)
-    hits = self_intersecting_faces(folded, F_lv)
-    print(f"LV: {100 * hits_before.mean():.3f} % self-intersecting faces as predicted, "
-          f"{100 * hits.mean():.3f} % after folding ({hits.sum()} of {len(F_lv)} faces)")
-    lv = pv.PolyData.from_regular_faces(folded, F_lv)
-    show([lv.extract_cells(np.flatnonzero(~hits)), lv.extract_cells(np.flatnonzero(hits))], views=("left", "posterior"),
-         mesh_colors=["lightgray", "crimson"], window_size=(380, 380),
-         titles=["folded LV: crossing faces in red, left", "posterior"])
-    """),
-    md(r"""
-    ## 6 · A 4D sequence and its volume curves
-
-    `data_synthetic/ct4d/case_000` is one heartbeat in 10 CT phases. Each phase is predicted independently with
-    the same template, so vertex $i$ is the same anatomical point at every phase (Kong & Shadden 2022): the meshes are
-    in *temporal correspondence* for free, ready for a moving-wall simulation. Each structure's volume comes
-    from its closed surface by the divergence theorem,
-
-    $$\text{vol} = \frac{1}{6}\sum_{f} v_0^f \cdot (v_1^f \times v_2^f),$$
-
-    (`heartkit.prediction.volume_table`), and the LV curve gives the ejection fraction
-
-    $$\text{EF} = \frac{\text{EDV} - \text{ESV}}{\text{EDV}}, \qquad \text{EDV} = \max_t V_{LV}(t),\ \text{ESV} = \min_t V_{LV}(t).$$
-
-    The phantom's true volumes (from its label maps, `subject.json`) are dashed. The atria fill while the
-    ventricles empty, so LA and LV move out of phase.
+    (e0, p0), (e1, p1) = parts.items()
+    names = ("point-normal", "caps", "segmentation")
+    print(f"largest at epoch {e0}: {names[int(np.argmax(p0))]}")
+    print("last / first: " + ", ".join(f"{n} {b / a:.2f}" for n, a, b in zip(names, p0, p1)))
     """),
     code(r"""
-    from heartkit.prediction import volume_table
-
-    SERIES = DATA / "ct4d" / "case_000"
-    info = json.loads((SERIES / "subject.json").read_text())
-    series = predictor.predict_series(SERIES)
-    vol = volume_table(series)                                      # one row per phase, mL per structure
-    t = np.asarray(info.get("phase_values", np.arange(len(vol)) / len(vol)))
-    true_vol = info.get("volumes_ml_by_phase")
-    n_folders = len([p for p in SERIES.glob("phase_*") if (p / "image.nii.gz").exists()])
-    print(f"{n_folders} phase folders, {len(series)} phases predicted, {len(vol)} volume rows, "
-          f"{series[0].blocks[-1]['S'].shape[0]} vertices per phase (the same ids at every phase)")
-
-    fig, ax = plt.subplots(figsize=(6.5, 3.6))
-    for name, col in (("LV", "tab:orange"), ("LA", "tab:blue")):
-        ax.plot(t, [r[name] for r in vol], "-o", color=col, ms=4, label=f"{name} predicted")
-        if true_vol:
-            ax.plot(t, [v[name] for v in true_vol], "--", color=col, alpha=0.7, label=f"{name} truth")
-    ax.set_xlabel("phase (fraction of the cycle)"); ax.set_ylabel("volume (mL)"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
-    ax.set_title(f"{SERIES.parent.name}/{SERIES.name}: {MODEL_NAME}", fontsize=9)
-    plt.show()
-
-    lv = np.array([r["LV"] for r in vol])
-    ef = (lv.max() - lv.min()) / lv.max()
-    msg = f"LV: EDV {lv.max():.1f} mL (phase {lv.argmax()}), ESV {lv.min():.1f} mL (phase {lv.argmin()}), EF {100 * ef:.1f} %"
-    if true_vol:
-        tl = np.array([v["LV"] for v in true_vol])
-        msg += f"  | truth: EDV {tl.max():.1f}, ESV {tl.min():.1f}, EF {100 * (tl.max() - tl.min()) / tl.max():.1f} %"
-    print(msg)
-    lines = ["| phase | " + " | ".join(k for k in vol[0] if k != "phase") + " |", "|---|" + "---|" * (len(vol[0]) - 1)]
-    lines += ["| " + " | ".join(f"{v:.1f}" if k != "phase" else str(v) for k, v in r.items()) + " |" for r in vol]
-    display(Markdown("\n".join(lines)))
+    if TEMPORARY:
+        shutil.rmtree(WORK, ignore_errors=True)
     """),
-    md(r"""
-    Because the vertices correspond, the wall motion between end-diastole and end-systole is just the
-    per-vertex difference $\lVert x_i(t_{ES}) - x_i(t_{ED})\rVert$, here coloured on the end-diastolic mesh
-    (a simulation interpolates these trajectories in time, Kong & Shadden 2022).
-    """),
-    code(r"""
-    ed, es = int(lv.argmax()), int(lv.argmin())
-    m_ed = series[ed].mesh(-1, "S")
-    motion = np.linalg.norm(np.asarray(series[es].mesh(-1, "S").points) - np.asarray(m_ed.points), axis=1)
-    m_ed.point_data["motion_mm"] = motion
-    print(f"wall motion ED -> ES: median {np.median(motion):.2f} mm, max {motion.max():.2f} mm")
-    show(m_ed, views=("anterior", "left"), scalars="motion_mm", cmap="viridis", window_size=(380, 380),
-         titles=[f"motion phase {ed} -> {es} (mm), anterior", "left"])
-    """),
-    md(r"""
-    ## 7 · A scan as it comes: find the heart, then mesh it
-
-    A chest CT covers 300-400 mm, centred on the body, not on the heart; the model was trained on fields
-    of 190-250 mm around the heart. Fitting its $64^3$ cube to the whole field would leave the heart a
-    few voxels across. So prediction runs in two passes (`--roi auto`, the default):
-
-    1. **coarse**: the whole image on a $48^3$ cube (8.5 mm voxels at 400 mm), through a small 3D U-Net
-       (`heartkit.roi.Localiser`, trained on phantoms of every field of view by `heartkit localiser`),
-       which marks the heart; its probability-weighted centroid is the heart's centre
-       $\hat c = \sum_v p_v x_v / \sum_v p_v$ over the largest region with $p_v > 0.5$;
-    2. **fine**: the model reads a 220 mm cube around $\hat c$ (the middle of its training fields) at its
-       own resolution; an image no wider than 260 mm is read whole, as in training.
-
-    Below, one held-out phantom rendered over a 350 mm field with its heart off-centre, meshed both ways.
-    """),
-    code(r"""
-    from heartkit.frames import Cube, voxel_to_world
-    from heartkit.metrics.dice import dice
-    from heartkit.metrics.voxelize import mesh_to_labels
-    from heartkit.phantom import generate_subject
-    from heartkit.viz.slices import slice_figure
-
-    wide = generate_subject(8007, size=64 if FAST else 124, modality="ct", scanner=False, fov_mm=350)
-    heart = voxel_to_world(np.argwhere(wide.labels > 0).mean(0, keepdims=True), wide.affine)[0]
-
-    def wh_dice(pred):
-        m = pred.mesh(-1, "S")
-        F = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
-        lab = mesh_to_labels(np.asarray(m.points), F, np.asarray(m.point_data["RegionId"]), wide.labels.shape, wide.affine)
-        return dice(lab, wide.labels)["WH"], lab
-
-    whole = predictor.predict_array(wide.image, wide.affine, "ct", roi="full")
-    located = predictor.predict_array(wide.image, wide.affine, "ct", roi="auto")
-    info = located.extra["roi"]
-    d_whole, _ = wh_dice(whole)
-    d_located, lab_located = wh_dice(located)
-    print(f"field of view {np.ptp(voxel_to_world(np.array([[0, 0, 0], np.array(wide.labels.shape) - 1]), wide.affine), 0).round(0)} mm")
-    print(f"coarse pass: heart centre {np.round(info['heart']['center_mm'], 1)} mm, "
-          f"{np.linalg.norm(np.asarray(info['heart']['center_mm']) - heart):.1f} mm from the labelled heart's centroid, "
-          f"in {info['heart']['seconds']:.3f} s; the model read: {info['read']}")
-    print(f"whole-heart Dice: whole field {d_whole:.3f}, heart region {d_located:.3f}")
-    """),
-    code(r"""
-    c = Cube.from_dict(info["cube"])
-    half = c.extent / 2 + c.spacing / 2
-    b = np.asarray(info["heart"]["box_mm"]).reshape(2, 3)
-    fig = slice_figure(wide.image, lab_located, wide.affine, index=np.round(np.argwhere(wide.labels > 0).mean(0)),
-                       modality="ct", boxes=[(np.asarray(c.center) - half, np.asarray(c.center) + half, "tab:orange",
-                                              "fine pass: the cube read"), (b[0], b[1], "tab:cyan", "coarse pass: heart")],
-                       title="350 mm field: the heart found, then meshed")
-    plt.show()
-    """),
-    md(r"""
-    ### Where next
-
-    * `heartkit evaluate --pred DIR --truth DIR --out RESULTS` writes the same tables (per-case CSV, summary
-      markdown and JSON) from the command line.
-    * `heartkit predict IMAGE --checkpoint pretrained/model.pt --template OTHER.vtp` deforms another template
-      (an LV-only or a left-heart simulation mesh in the same frame) through the interpolated $W$.
-    """),
-    code(CLEANUP),
 ]
 
 if __name__ == "__main__":
-    print(write(cells, "06_evaluating_meshes.ipynb"))
+    print(write(_cite(cells), "06_training_on_a_cpu.ipynb"))
+    print(write(_cite(solutions), "solutions/06_training_on_a_cpu_solutions.ipynb"))
