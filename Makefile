@@ -21,7 +21,7 @@ demo: $(STAMP)
 	$(BIN)/heartkit demo --out runs/demo
 
 test: $(STAMP)
-	HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900
+	HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2
 
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks/

@@ -30,6 +30,8 @@ dependencies:
       - trame-vtk==2.11.17
       - trame-vuetify==3.3.0
       - pytest-timeout>=2.3
+      - pytest-xdist>=3.5
+      - playwright>=1.40
       - nbclient>=0.10
       - nbformat>=5.10
       - cholespy==2.2.0
