@@ -151,3 +151,21 @@ def test_self_intersections_smoothed():
     out, info = remove_self_intersections(bad, F, fixed)
     assert info["before"] > 0 and info["after"] == 0 and info["touched_faces"] >= info["before"]
     assert np.array_equal(out[fixed], bad[fixed])
+
+
+def test_predictions_of_every_other_phase_take_their_fractions():
+    """cfd_mesh on a list of predictions: ``fractions`` places them in the cycle; bad fractions are refused."""
+    from types import SimpleNamespace
+
+    from heartkit.cfd import cfd_mesh
+    from heartkit.errors import InputError
+    from heartkit.frames import world_to_grid
+
+    tpl = simulation_template("lv")
+    X = phases(tpl, n=6)[::2]  # phases 0, 2, 4 of six
+    preds = [SimpleNamespace(onto=[world_to_grid(x, tpl.cube)], onto_template=tpl, cube=tpl.cube) for x in X]
+    res = cfd_mesh(preds, frames=6, period=PERIOD, edge_mm=8.0, fractions=[0.0, 1 / 3, 2 / 3])
+    np.testing.assert_allclose(res.phase_times, PERIOD * np.array([0.0, 1 / 3, 2 / 3]))
+    np.testing.assert_allclose(res.positions[0], X[0], atol=1e-9)
+    with pytest.raises(InputError, match="fractions"):
+        cfd_mesh(preds, frames=6, period=PERIOD, edge_mm=8.0, fractions=[0.0, 0.6, 0.3])

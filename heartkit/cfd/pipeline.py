@@ -247,7 +247,8 @@ def cfd_from_phases(phase_vertices, template: Template, frames: int = 50, period
 
 
 def cfd_mesh(source, checkpoint=None, template="lv", frames: int = 50, period: float | None = None,
-             edge_mm: float = DEFAULT_EDGE_MM, predictor=None, roi="auto", quality: float = 1.5) -> CfdResult:
+             edge_mm: float = DEFAULT_EDGE_MM, predictor=None, roi="auto", quality: float = 1.5,
+             fractions=None) -> CfdResult:
     """A 4D series (phase folders or a 4D NIfTI) to a simulation mesh with its wall motion.
 
     Args:
@@ -256,6 +257,9 @@ def cfd_mesh(source, checkpoint=None, template="lv", frames: int = 50, period: f
         template: ``"lv"``, ``"lh"``, a path to a simulation template, or a Template (grid frame of the space).
         frames: N frames over one cycle. period: cycle length (s); default the 4D NIfTI's time
             step x frames, else :data:`DEFAULT_PERIOD_S`. edge_mm: target tet edge (mm).
+        fractions: ``(P,)`` the phases' positions in the cycle, in ``[0, 1)`` and increasing (default: a
+            phantom series' ``subject.json`` ``phase_values``, else ``i / P``); needed for a list of
+            predictions that skips phases (every other phase of a series).
     Returns:
         :class:`CfdResult` (``.write(out)`` writes the layout).
     """
@@ -291,5 +295,10 @@ def cfd_mesh(source, checkpoint=None, template="lv", frames: int = 50, period: f
         else:
             log.info("%s: cycle length %.4g s from the NIfTI time step", name, period)
     X = np.stack([grid_to_world(p.onto[-1], p.cube) for p in preds])
-    fr = None if isinstance(source, (list, tuple)) else _phase_fractions(source, len(preds))
+    if fractions is not None:
+        fr = np.asarray(fractions, np.float64).ravel()
+        if fr.shape != (len(preds),) or not (np.all(np.diff(fr) > 0) and fr[0] >= 0 and fr[-1] < 1):
+            raise InputError(f"fractions: expected {len(preds)} increasing values in [0, 1), got {fractions!r}")
+    else:
+        fr = None if isinstance(source, (list, tuple)) else _phase_fractions(source, len(preds))
     return cfd_from_phases(X, tpl, frames, float(period), edge_mm, fr, name, quality)

@@ -34,7 +34,7 @@ class DemoPlan:
     test_mr: int = 8
     test_4d: int = 3
     test_4d_phases: int = 10
-    test_roi: int = 4
+    test_roi: int = 8
     roi_fov_mm: float = 350.0
     train_minutes: float = 15.0
     lr: float = 3e-3
