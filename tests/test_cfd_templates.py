@@ -39,16 +39,32 @@ def test_committed_template_properties(kind):
 
 
 def test_lv_rebuild_command_gives_the_committed_file(tmp_path):
-    """templates/README.md's rebuild command, as shown (into a temporary file)."""
+    """templates/README.md's rebuild command, as shown (into a temporary file), gives the committed surface.
+
+    Not bit for bit: the recipe's smoothing, decimation and relaxation run in VTK and BLAS, whose thread
+    scheduling can change the last bit of a sum between runs, and a decimation choice with it (measured:
+    the same hash in four runs on one machine, another hash once in a test run on two workers). So the
+    rebuild must match in what a solver sees: sizes, faces per cap, enclosed volume, and where the surface is.
+    """
+    import igl
+
     from heartkit.cli import main
+    from heartkit.geometry import signed_volume
     from heartkit.template import read_template
 
     assert main(["cfd-template", "lv", "--out", str(tmp_path / "lv_sim.vtp")]) == 0
     t = read_template(tmp_path / "lv_sim.vtp")
     c = simulation_template("lv")
-    assert (t.n_vertices, len(t.faces)) == (c.n_vertices, len(c.faces))
-    assert np.array_equal(t.faces, c.faces) and np.array_equal(t.cap_id, c.cap_id)
-    np.testing.assert_allclose(t.vertices, c.vertices, atol=1e-6)
+    assert abs(t.n_vertices - c.n_vertices) <= 0.01 * c.n_vertices and abs(len(t.faces) - len(c.faces)) <= 0.01 * len(c.faces)
+    for k in (1, 2):  # the mitral and aortic caps (Face_ID k = ModelFaceID k + 1)
+        assert abs(int((t.cap_id == k).sum()) - int((c.cap_id == k).sum())) <= 0.05 * (c.cap_id == k).sum()
+    Vt, Vc = t.world_vertices(), c.world_vertices()
+    assert signed_volume(Vt, t.faces) == pytest.approx(signed_volume(Vc, c.faces), rel=1e-3)
+    edge = np.linalg.norm(Vc[c.faces[:, 0]] - Vc[c.faces[:, 1]], axis=1).mean()
+    # each surface's vertices lie on the other surface (point-to-triangle distance), to a small part of an edge
+    gap = max(np.sqrt(igl.point_mesh_squared_distance(Vt, Vc, c.faces)[0].max()),
+              np.sqrt(igl.point_mesh_squared_distance(Vc, Vt, t.faces)[0].max()))
+    assert gap < 0.25 * edge, (gap, edge)
 
 
 def test_follows_the_original_lv_template_convention(shared_templates):
