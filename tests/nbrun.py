@@ -89,3 +89,17 @@ def output_text(nb) -> str:
             for mime in ("text/plain", "text/markdown"):
                 out.append(o.get("data", {}).get(mime, ""))
     return "\n".join(out)
+
+
+def code_outputs(nb) -> list:
+    """Every output of every code cell of an executed notebook, in order."""
+    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+
+
+def number(pattern: str, text: str) -> float:
+    """The first group of the first match of ``pattern`` in ``text``, as a float (fails when nothing matches)."""
+    import re
+
+    m = re.search(pattern, text)
+    assert m, f"no line matching {pattern!r}"
+    return float(m.group(1))

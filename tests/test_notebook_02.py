@@ -10,13 +10,9 @@ import re
 
 import pytest
 
-from nbrun import output_text, run_notebook
+from nbrun import code_outputs as _outputs, number as _number, output_text, run_notebook
 
 SMALL = {"SIZE": 128, "TARGET_VERTICES": 400, "SMOOTH_ITERATIONS": 20}
-
-
-def _outputs(nb):
-    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
 
 
 def _run(name):
@@ -25,12 +21,6 @@ def _run(name):
     outs = _outputs(nb)
     assert not [o for o in outs if o.get("output_type") == "error"]
     return outs, output_text(nb)
-
-
-def _number(pattern: str, text: str) -> float:
-    m = re.search(pattern, text)
-    assert m, f"no line matching {pattern!r}"
-    return float(m.group(1))
 
 
 @pytest.mark.notebook

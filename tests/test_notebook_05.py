@@ -10,13 +10,9 @@ import re
 
 import pytest
 
-from nbrun import output_text, run_notebook
+from nbrun import code_outputs as _outputs, number as _number, output_text, run_notebook
 
 SMALL = {"SIZE": 32, "COUNTS": (25, 100), "SLIDER_STEPS": 4, "THREADS": 1}
-
-
-def _outputs(nb):
-    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
 
 
 def _run(name, parameters):
@@ -35,12 +31,6 @@ def _slider_picture(nb, slider_model: str) -> bytes:
     buf = [b for b in images[0].get("buffers", []) if b["path"] == ["value"]]
     assert buf, images[0]
     return base64.b64decode(buf[0]["data"])
-
-
-def _number(pattern: str, text: str) -> float:
-    m = re.search(pattern, text)
-    assert m, f"no line matching {pattern!r}"
-    return float(m.group(1))
 
 
 def _table(text: str) -> dict:

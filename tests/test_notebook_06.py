@@ -9,13 +9,9 @@ import re
 
 import pytest
 
-from nbrun import output_text, run_notebook
+from nbrun import code_outputs as _outputs, number as _number, output_text, run_notebook
 
 SMALL = {"TRAIN_CASES": 2, "VAL_CASES": 0, "SIZE": 32, "EPOCHS": 8, "MINUTES": None, "THREADS": 1}
-
-
-def _outputs(nb):
-    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
 
 
 def _run(name, parameters=None):
@@ -23,12 +19,6 @@ def _run(name, parameters=None):
     outs = _outputs(nb)
     assert not [o for o in outs if o.get("output_type") == "error"]
     return outs, output_text(nb)
-
-
-def _number(pattern: str, text: str) -> float:
-    m = re.search(pattern, text)
-    assert m, f"no line matching {pattern!r}"
-    return float(m.group(1))
 
 
 @pytest.mark.notebook

@@ -12,13 +12,9 @@ import re
 import pytest
 
 from conftest import ROOT
-from nbrun import output_text, run_notebook
+from nbrun import code_outputs as _outputs, output_text, run_notebook
 
 SMALL = {"CASES_PER_SPLIT": {"ct": 2, "mr": 1, "ct_cropped": 1}, "KINDS": ("S",), "WIDE_SIZE": 64, "THREADS": 1}
-
-
-def _outputs(nb):
-    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
 
 
 def _run(name, parameters=None):
@@ -26,12 +22,6 @@ def _run(name, parameters=None):
     outs = _outputs(nb)
     assert not [o for o in outs if o.get("output_type") == "error"]
     return nb, outs, output_text(nb)
-
-
-def _number(pattern: str, text: str) -> float:
-    m = re.search(pattern, text)
-    assert m, f"no line matching {pattern!r}"
-    return float(m.group(1))
 
 
 @pytest.mark.notebook

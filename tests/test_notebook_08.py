@@ -13,13 +13,9 @@ import time
 
 import pytest
 
-from nbrun import output_text, run_notebook
+from nbrun import code_outputs as _outputs, output_text, run_notebook
 
 SMALL = {"FRAMES": 10, "EDGE_MM": 6.0, "PHASE_STEP": 2}
-
-
-def _outputs(nb):
-    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
 
 
 def _run(name, out):

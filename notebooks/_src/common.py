@@ -77,6 +77,15 @@ def cite(name: str) -> str:
     return f"docs/method.md, *{name}*"
 
 
+def apply_cites(cells, cites: dict):
+    """Replace each placeholder of ``cites`` (``{"{M_LOSSES}": cite("losses"), ...}``) in the markdown cells; returns them."""
+    for c in cells:
+        if c.cell_type == "markdown":
+            for k, v in cites.items():
+                c.source = c.source.replace(k, v)
+    return cells
+
+
 #: imports and seeds of notebooks 05-07 (sizes come from the cell tagged ``parameters``)
 SETUP_COURSE = '''
 %matplotlib inline

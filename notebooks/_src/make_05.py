@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import SETUP_COURSE, cite, code, md, parameters, write  # noqa: E402
+from common import SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
 
 M_TEMPLATE = cite("template")
 M_BIHARMONIC = cite("biharmonic")
@@ -29,11 +29,7 @@ CITES = {"{M_SAMPLING}": cite("sampling image"), "{M_BLOCKS}": cite("deformation
 
 
 def _cite(cells):
-    for c in cells:
-        if c.cell_type == "markdown":
-            for k, v in CITES.items():
-                c.source = c.source.replace(k, v)
-    return cells
+    return apply_cites(cells, CITES)
 
 PARAMETERS = '''
 SIZE = 64                # network input: SIZE^3 voxels

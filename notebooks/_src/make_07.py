@@ -15,7 +15,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import SETUP_COURSE, cite, code, md, parameters, write  # noqa: E402
+from common import SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
 
 #: citations of docs/method.md, filled into the markdown cells by ``_cite``
 CITES = {"{M_METRICS}": cite("metrics"), "{M_DICE}": cite("dice"), "{M_DIST}": cite("hausdorff"),
@@ -24,11 +24,7 @@ CITES = {"{M_METRICS}": cite("metrics"), "{M_DICE}": cite("dice"), "{M_DIST}": c
 
 
 def _cite(cells):
-    for c in cells:
-        if c.cell_type == "markdown":
-            for k, v in CITES.items():
-                c.source = c.source.replace(k, v)
-    return cells
+    return apply_cites(cells, CITES)
 
 
 PARAMETERS = '''
