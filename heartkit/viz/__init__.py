@@ -10,7 +10,7 @@
 """
 
 from .explorer import ControlBasis, HandleExplorer, deformation_spread, explore_handles, live_frontend
-from .figures import figure_png, interactive_figure, show_figure
+from .figures import figure_png, image_figure, interactive_figure, show_figure
 from .render import STRUCTURE_COLORS, VIEWS, render_meshes, save_render, show, structure_plotter
 from .slices import PLANES, label_cmap, save_slices, slice_figure
 
@@ -33,4 +33,5 @@ __all__ = [
     "show_figure",
     "interactive_figure",
     "figure_png",
+    "image_figure",
 ]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import io
 
-__all__ = ["show_figure", "figure_png", "interactive_figure"]
+__all__ = ["show_figure", "figure_png", "interactive_figure", "image_figure"]
 
 
 def show_figure(fig=None, dpi: int = 100):
@@ -74,3 +74,27 @@ def interactive_figure(draw, dpi: int = 100, **controls):
         c.observe(redraw, names="value")
     redraw()
     return widgets.VBox([widgets.HBox(list(controls.values())), picture])
+
+
+def image_figure(img, title: str | None = None, legend: dict | None = None, width: float = 10.0, ncol: int = 6):
+    """A rendered picture (``(h, w, 3)`` uint8, e.g. from :func:`heartkit.viz.render_meshes`) as a matplotlib figure.
+
+    Args:
+        img: the picture. title: above it. legend: ``{text: colour}`` patches under it. width: inches.
+        ncol: legend columns at most.
+    Returns:
+        the ``matplotlib.figure.Figure`` (show it with :func:`show_figure`).
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    h, w = img.shape[:2]
+    fig, ax = plt.subplots(figsize=(width, width * h / w + (0.5 if legend else 0.1)))
+    ax.imshow(img)
+    ax.axis("off")
+    if title:
+        ax.set_title(title, fontsize=10)
+    if legend:
+        ax.legend(handles=[Patch(color=c, label=t) for t, c in legend.items()], loc="upper center",
+                  bbox_to_anchor=(0.5, 0.0), ncol=min(ncol, len(legend)), fontsize=8, frameon=False)
+    return fig

@@ -41,11 +41,10 @@ import numpy as np
 import pyvista as pv
 import yaml
 from IPython.display import Markdown, display
-from matplotlib.patches import Patch
 
 from heartkit.frames import Cube, grid_to_world, voxel_to_world, world_to_grid
 from heartkit.labels import STRUCTURES
-from heartkit.viz import STRUCTURE_COLORS, render_meshes, structure_plotter
+from heartkit.viz import STRUCTURE_COLORS, image_figure, render_meshes, show_figure, structure_plotter
 
 WORK = Path(tempfile.mkdtemp(prefix="heartkit_nb07_"))   # everything this notebook writes goes here
 CAP_COLORS = [plt.get_cmap("tab10")(i) for i in (0, 1, 2, 3, 4, 5, 6, 8, 9)]   # no grey: the body is grey
@@ -57,17 +56,8 @@ def polydata(V, F):
 
 
 def picture(img, title=None, legend=None, width=10.0):
-    """Show a rendered (h, w, 3) picture; legend: {text: colour}."""
-    h, w = img.shape[:2]
-    fig, ax = plt.subplots(figsize=(width, width * h / w + (0.5 if legend else 0.1)))
-    ax.imshow(img)
-    ax.axis("off")
-    if title:
-        ax.set_title(title, fontsize=10)
-    if legend:
-        ax.legend(handles=[Patch(color=c, label=t) for t, c in legend.items()], loc="upper center",
-                  bbox_to_anchor=(0.5, 0.0), ncol=min(5, len(legend)), fontsize=8, frameon=False)
-    plt.show()
+    """Show a rendered (h, w, 3) picture; legend: {text: colour} (heartkit.viz.image_figure, then show_figure)."""
+    show_figure(image_figure(img, title, legend, width, ncol=5))
 
 
 def caps_picture(template, title, views=("posterior", "superior")):
@@ -186,7 +176,7 @@ cells = [
         lines.append(f"| {s} | {name} | {n:,} | {n * VOXEL_ML:.1f} |")
     display(Markdown("\n".join(lines)))
     fig = slice_figure(None, labels, affine, show_labels_only=True, title=f"{LABELS.name}: the three planes through the heart")
-    plt.show()
+    show_figure(fig)
     """),
     md(r"""
     The template needs one **closed surface per structure**: a surface with an inside, so that volumes,
@@ -252,7 +242,7 @@ cells = [
         ax.set_xlabel("i (voxels in the box)"); ax.set_ylabel("j")
     fig.suptitle(f"{STRUCTURES[S]}, slice k = {lo[2] + k}; red: the level 1/2 of the blurred mask", fontsize=10)
     fig.colorbar(im, ax=axs, shrink=0.8)
-    plt.show()
+    show_figure(fig)
     """),
     md(r"""
     ### 2c · Marching cubes
@@ -560,7 +550,7 @@ cells = [
         ax.set_xlabel(xl); ax.set_ylabel(yl); ax.set_aspect("equal"); ax.grid(alpha=0.3)
     axs[0].set_title("front view (coronal projection)", fontsize=9); axs[1].set_title("from above (axial projection)", fontsize=9)
     axs[0].legend(fontsize=8, loc="lower left")
-    plt.show()
+    show_figure(fig)
     """),
     md(r"""
     ### 4c · `caps="auto"`: caps from the labels alone
@@ -917,7 +907,7 @@ solutions = [
             ax.invert_xaxis()
     axs[0].set_title(f"axial slice z = {affine[2, 3] + kz * affine[2, 2]:.1f} mm (LA blue)", fontsize=9)
     axs[1].set_title("zoom on the left pulmonary vein: + the picked point", fontsize=9)
-    plt.show()
+    show_figure(fig)
     """),
     code(r"""
     MY_CAPS = WORK / "my_lipv.yaml"

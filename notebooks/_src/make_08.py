@@ -42,12 +42,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pyvista as pv
 import torch
-from matplotlib.patches import Patch
 
 import heartkit
 from heartkit.cfd import boundary_flux, cfd_from_phases, cfd_mesh, fit_motion, simulation_template
 from heartkit.cfd.templates import sim_polydata
-from heartkit.viz import render_meshes, show_figure
+from heartkit.viz import image_figure, render_meshes, show_figure
 
 ROOT = Path(heartkit.__file__).resolve().parents[1]         # the repository (editable install)
 SERIES = ROOT / "data_synthetic" / "ct4d" / "case_000"     # the committed 4D phantom series
@@ -59,17 +58,8 @@ _ = torch.manual_seed(0)
 
 
 def picture(img, title=None, legend=None, width=10.0):
-    """Show a rendered (h, w, 3) picture; legend: {text: colour}."""
-    h, w = img.shape[:2]
-    fig, ax = plt.subplots(figsize=(width, width * h / w + (0.5 if legend else 0.1)))
-    ax.imshow(img)
-    ax.axis("off")
-    if title:
-        ax.set_title(title, fontsize=10)
-    if legend:
-        ax.legend(handles=[Patch(color=c, label=t) for t, c in legend.items()], loc="upper center",
-                  bbox_to_anchor=(0.5, 0.0), ncol=min(6, len(legend)), fontsize=9, frameon=False)
-    show_figure(fig)
+    """Show a rendered (h, w, 3) picture; legend: {text: colour} (heartkit.viz.image_figure, then show_figure)."""
+    show_figure(image_figure(img, title, legend, width, ncol=6))
 
 
 def volume(X, F):
