@@ -103,3 +103,11 @@ def number(pattern: str, text: str) -> float:
     m = re.search(pattern, text)
     assert m, f"no line matching {pattern!r}"
     return float(m.group(1))
+
+
+def run_checked(name: str, parameters: dict | None = None, timeout: int = 600):
+    """Run a notebook (:func:`run_notebook`) and fail if any cell shows an error; returns ``(nb, outputs, text)``."""
+    nb = run_notebook(name, timeout=timeout, parameters=parameters)
+    outs = code_outputs(nb)
+    assert not [o for o in outs if o.get("output_type") == "error"]
+    return nb, outs, output_text(nb)

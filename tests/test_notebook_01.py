@@ -10,16 +10,14 @@ import re
 
 import pytest
 
-from nbrun import output_text, run_notebook
+from nbrun import run_checked
 
 SMALL = {"SIZE": 40, "PHASES": 6, "N_POPULATION": 300}
 
 
 def _run(name):
-    nb = run_notebook(name, timeout=600, parameters=SMALL)
-    outs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
-    assert not [o for o in outs if o.get("output_type") == "error"]
-    return outs, output_text(nb)
+    nb, outs, text = run_checked(name, SMALL)
+    return outs, text
 
 
 @pytest.mark.notebook

@@ -10,17 +10,15 @@ import re
 
 import pytest
 
-from nbrun import code_outputs as _outputs, number as _number, output_text, run_notebook
+from nbrun import number as _number, run_checked
 
 SMALL = {"SIZE": 128, "TARGET_VERTICES": 400, "SMOOTH_ITERATIONS": 20}
 
 
 def _run(name):
     """Run a notebook with the small parameters: ``(outputs, text)``, no error output allowed."""
-    nb = run_notebook(name, timeout=600, parameters=SMALL)
-    outs = _outputs(nb)
-    assert not [o for o in outs if o.get("output_type") == "error"]
-    return outs, output_text(nb)
+    nb, outs, text = run_checked(name, SMALL)
+    return outs, text
 
 
 @pytest.mark.notebook

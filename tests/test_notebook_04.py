@@ -12,16 +12,14 @@ import re
 
 import pytest
 
-from nbrun import output_text, run_notebook
+from nbrun import run_checked
 
 SMALL = {"TET_VERTICES": 5000, "UNION_RESOLUTION": 64, "UNION_VERTICES": 3000, "K3_COUNTS": (75,), "FIT_LATTICE": 0}
 
 
 def _run(name, **extra):
-    nb = run_notebook(name, timeout=600, parameters={**SMALL, **extra})
-    outs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
-    assert not [o for o in outs if o.get("output_type") == "error"]
-    return outs, output_text(nb)
+    nb, outs, text = run_checked(name, {**SMALL, **extra})
+    return outs, text
 
 
 @pytest.mark.notebook

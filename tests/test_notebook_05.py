@@ -10,16 +10,14 @@ import re
 
 import pytest
 
-from nbrun import code_outputs as _outputs, number as _number, output_text, run_notebook
+from nbrun import number as _number, run_checked
 
 SMALL = {"SIZE": 32, "COUNTS": (25, 100), "SLIDER_STEPS": 4, "THREADS": 1}
 
 
 def _run(name, parameters):
-    nb = run_notebook(name, timeout=600, parameters=parameters)
-    outs = _outputs(nb)
-    assert not [o for o in outs if o.get("output_type") == "error"]
-    return nb, outs, output_text(nb)
+    nb, outs, text = run_checked(name, parameters)
+    return nb, outs, text
 
 
 def _slider_picture(nb, slider_model: str) -> bytes:

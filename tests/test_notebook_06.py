@@ -9,16 +9,14 @@ import re
 
 import pytest
 
-from nbrun import code_outputs as _outputs, number as _number, output_text, run_notebook
+from nbrun import number as _number, run_checked
 
 SMALL = {"TRAIN_CASES": 2, "VAL_CASES": 0, "SIZE": 32, "EPOCHS": 8, "MINUTES": None, "THREADS": 1}
 
 
 def _run(name, parameters=None):
-    nb = run_notebook(name, timeout=600, parameters=parameters)
-    outs = _outputs(nb)
-    assert not [o for o in outs if o.get("output_type") == "error"]
-    return outs, output_text(nb)
+    nb, outs, text = run_checked(name, parameters)
+    return outs, text
 
 
 @pytest.mark.notebook

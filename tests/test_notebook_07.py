@@ -12,16 +12,14 @@ import re
 import pytest
 
 from conftest import ROOT
-from nbrun import code_outputs as _outputs, output_text, run_notebook
+from nbrun import run_checked
 
 SMALL = {"CASES_PER_SPLIT": {"ct": 2, "mr": 1, "ct_cropped": 1}, "KINDS": ("S",), "WIDE_SIZE": 64, "THREADS": 1}
 
 
 def _run(name, parameters=None):
-    nb = run_notebook(name, timeout=600, parameters=parameters)
-    outs = _outputs(nb)
-    assert not [o for o in outs if o.get("output_type") == "error"]
-    return nb, outs, output_text(nb)
+    nb, outs, text = run_checked(name, parameters)
+    return nb, outs, text
 
 
 @pytest.mark.notebook
