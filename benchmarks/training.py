@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     from heartkit.nn import HeartDeformNet, ModelConfig
     from heartkit.space import DeformationSpace
     from heartkit.template import build_template
-    from heartkit.training.trainer import _default_loss, _to_device
+    from heartkit.training.build import default_loss as _default_loss, to_device as _to_device
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--threads", type=int, default=2)

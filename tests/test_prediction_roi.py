@@ -108,6 +108,31 @@ def test_auto_reads_a_cube_around_the_heart_of_a_wide_image(fx):
     assert H.bbox_iou(r.mesh(-1, "S").points, ref.mesh(-1, "S").points) > 0.5
 
 
+def test_auto_reads_a_cube_around_the_heart_of_a_narrow_image(fx):
+    """A field narrower than any training field (< 190 mm) is not read whole either: 220 mm around the heart,
+    background outside the image, so the heart keeps the scale the model was trained on."""
+    from heartkit.io.nifti import read_nifti
+    from heartkit.roi.locate import FULL_MIN_MM, ROI_EXTENT_MM
+
+    img, A = read_nifti(fx.case / "image.nii.gz", ndim=3, dtype=np.float32)
+    lo = np.array(img.shape) // 5
+    narrow = img[tuple(slice(a, s - a) for a, s in zip(lo, img.shape))]
+    B = A.copy()
+    B[:3, 3] = A[:3, 3] + A[:3, :3] @ lo
+    full = Cube.for_image(narrow.shape, B, H.SIZE)
+    assert full.extent < FULL_MIN_MM
+    heart_world = np.asarray(Cube.for_image(img.shape, A, H.SIZE).center)
+    p = _predictor(fx, heart_world)
+    p.localiser.cube = Cube.for_image(narrow.shape, B, 48)
+    r = p.predict_array(narrow, B, "ct")
+    info = r.extra["roi"]
+    assert "around the heart" in info["read"] and "outside" in info["read"]
+    assert r.cube.extent == ROI_EXTENT_MM and np.allclose(r.cube.center, info["heart"]["center_mm"])
+    # an image inside the training range is still read whole
+    whole = p.predict_array(img, A, "ct")
+    assert whole.extra["roi"]["read"].startswith("whole image") and whole.cube == Cube.for_image(img.shape, A, H.SIZE)
+
+
 def test_series_uses_one_region(fx):
     p = _predictor(fx)
     preds = p.predict_series(fx.series, roi=np.array([[-70.0, -70, -70], [70, 70, 70]]))

@@ -26,7 +26,7 @@ def configure(p):
     p.add_argument("--modality", choices=["ct", "mr"], default=None, help="default: subject.json, else guessed")
     p.add_argument("--roi", default="auto", metavar="auto|full|x0,y0,z0,x1,y1,z1",
                    help="the region the model reads: auto (default: a coarse pass finds the heart; images wider than "
-                        "260 mm are read as a 220 mm cube around it), full (the whole image), or a box in world mm "
+                        "260 mm or narrower than 190 mm are read as a 220 mm cube around it), full (the whole image), or a box in world mm "
                         "(write --roi=-60,-50,... when it starts with a minus sign); written to roi.json and drawn in "
                         "roi.png")
     p.add_argument("--localiser", default="auto", metavar="LOCALISER.pt",

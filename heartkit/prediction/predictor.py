@@ -267,16 +267,17 @@ class Predictor:
 
         Args:
             image: ``[I, J, K]`` array, voxel frame. affine: ``(4, 4)`` voxel -> world mm. modality: ``ct``/``mr``.
-            roi: ``"auto"`` (locate the heart; an image no wider than :data:`heartkit.roi.locate.FULL_MAX_MM`
-                is read whole as in training, a wider one as a :data:`~heartkit.roi.locate.ROI_EXTENT_MM`
-                cube around the heart), ``"full"`` (the whole image), a ``(2, 3)`` box in world mm (a cube
+            roi: ``"auto"`` (locate the heart; an image whose longest extent lies between
+                :data:`heartkit.roi.locate.FULL_MIN_MM` and :data:`~heartkit.roi.locate.FULL_MAX_MM` is read
+                whole as in training, a narrower or wider one as a :data:`~heartkit.roi.locate.ROI_EXTENT_MM`
+                cube around the heart, background outside the image), ``"full"`` (the whole image), a ``(2, 3)`` box in world mm (a cube
                 over it), or a :class:`~heartkit.frames.Cube` (used as is: one region for a whole series).
             name: the image, for messages.
         Returns:
             ``(cube, info)``; ``info`` holds ``"mode"``, ``"cube"`` and, with ``auto``, the localiser's
             ``"heart"`` (:meth:`heartkit.roi.HeartRegion.to_dict`).
         """
-        from ..roi.locate import FULL_MAX_MM, ROI_EXTENT_MM, check_box, locate_heart, roi_cube
+        from ..roi.locate import FULL_MAX_MM, FULL_MIN_MM, ROI_EXTENT_MM, check_box, locate_heart, roi_cube
 
         a = np.asarray(image)
         full = Cube.for_image(a.shape, affine, self.size)
@@ -295,10 +296,13 @@ class Predictor:
                     self._warned_no_localiser = True
                 return full, {"mode": "full", "cube": full.to_dict(), "note": "no localiser: read the whole image"}
             heart = locate_heart(self.localiser, a, affine, modality, name=name)
-            if full.extent <= FULL_MAX_MM:
-                cube, read = full, f"whole image (longest extent {full.extent:.0f} mm <= {FULL_MAX_MM:.0f} mm)"
+            if FULL_MIN_MM <= full.extent <= FULL_MAX_MM:
+                cube = full
+                read = f"whole image (longest extent {full.extent:.0f} mm, within {FULL_MIN_MM:.0f}-{FULL_MAX_MM:.0f} mm)"
             else:
-                cube, read = roi_cube(heart.center, self.size, ROI_EXTENT_MM), f"{ROI_EXTENT_MM:.0f} mm around the heart"
+                cube = roi_cube(heart.center, self.size, ROI_EXTENT_MM)
+                read = (f"{ROI_EXTENT_MM:.0f} mm around the heart (longest extent {full.extent:.0f} mm, outside "
+                        f"{FULL_MIN_MM:.0f}-{FULL_MAX_MM:.0f} mm)")
             return cube, {"mode": "auto", "read": read, "cube": cube.to_dict(), "heart": heart.to_dict()}
         box = np.asarray(roi, np.float64)
         if box.shape != (2, 3):

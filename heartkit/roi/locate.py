@@ -15,11 +15,14 @@ from .coarse import coarse_cube, coarse_volume
 log = get_logger(__name__)
 
 __all__ = ["HeartRegion", "heart_region", "locate_heart", "roi_cube", "parse_roi", "check_box", "ROI_EXTENT_MM",
-           "FULL_MAX_MM", "MIN_HEART_ML"]
+           "FULL_MIN_MM", "FULL_MAX_MM", "MIN_HEART_ML"]
 
 #: side of the cube the mesh model reads around a located heart (mm): the middle of its training fields
 ROI_EXTENT_MM = 220.0
-#: images whose longest extent is at most this (mm) are read whole, as in training (190-250 mm fields)
+#: images whose longest extent lies in [FULL_MIN_MM, FULL_MAX_MM] (mm) are read whole, as in training (190-250 mm
+#: fields); a narrower or wider one is read as a ROI_EXTENT_MM cube around the located heart (outside the image:
+#: background), so the heart is always seen at a scale the model was trained on
+FULL_MIN_MM = 190.0
 FULL_MAX_MM = 260.0
 #: a heart smaller than this (mL) is "no heart found"
 MIN_HEART_ML = 100.0

@@ -459,7 +459,8 @@ cells = [
        which marks the heart; its probability-weighted centroid is the heart's centre
        $\hat c = \sum_v p_v x_v / \sum_v p_v$ over the largest region with $p_v > 0.5$;
     2. **fine**: the model reads a 220 mm cube around $\hat c$ (the middle of its training fields) at its
-       own resolution; an image no wider than 260 mm is read whole, as in training.
+       own resolution; an image whose longest extent lies in the training range (190-260 mm) is read whole,
+       as in training.
 
     Below, one held-out phantom rendered over a 350 mm field with its heart off-centre, meshed both ways.
     """),
