@@ -7,7 +7,7 @@ export VTK_DEFAULT_OPENGL_WINDOW := vtkEGLRenderWindow
 export PYVISTA_OFF_SCREEN := true
 export MPLBACKEND := Agg
 
-.PHONY: demo test lab install clean bench
+.PHONY: demo study test lab install clean bench
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -19,6 +19,9 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/heartkit demo --out runs/demo
+
+study: $(STAMP)
+	$(BIN)/heartkit study --out runs/study
 
 test: $(STAMP)
 	HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2

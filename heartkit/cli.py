@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "cfd-template": ("heartkit.cfd.template_cli", "build a simulation template (lv, lh) from the whole-heart template"),
     "cfd-mesh": ("heartkit.cfd.cli", "a 4D series to a simulation mesh with wall motion (svMultiPhysics layout)"),
     "demo": ("heartkit.demo.cli", "the whole job: data, template, space, training, prediction, report"),
+    "study": ("heartkit.study.cli", "the paper's comparisons and ablations: every arm trained and tested alike"),
 }
 
 

@@ -11,7 +11,7 @@ PKG = Path(__file__).resolve().parents[1] / "heartkit"
 
 #: docs/DESIGN.md "Layout": each name may import only names earlier in this list
 ORDER = ["errors", "_log", "labels", "frames", "io", "geometry", "viz", "phantom", "template", "space", "nn", "data",
-         "losses", "metrics", "training", "roi", "prediction", "cfd", "demo", "cli"]
+         "losses", "metrics", "training", "roi", "prediction", "cfd", "demo", "study", "cli"]
 #: the package root re-exports a few leaves and the space
 ROOT_OK = {"errors", "frames", "labels", "space", "__version__"}
 

@@ -57,10 +57,13 @@ def demo_space(out: Path):
     return sp, path
 
 
-def train_model(plan: DemoPlan, cohorts: dict, space_path: Path, run_dir: Path, minutes: float) -> dict:
-    from ..training import train
+def training_config(plan: DemoPlan, cohorts: dict, space_path: Path, minutes: float) -> dict:
+    """The demo's training overrides (onto ``heartkit/training/default.yaml``): its cohorts, budget and schedule.
 
-    cfg = {
+    The study (:mod:`heartkit.study`) starts every arm from this same dict, so its ``ours`` arm is trained
+    as ``make demo`` trains, with its own budget (and selected on the validation loss).
+    """
+    return {
         "data": {
             "train": [str(cohorts[k]) for k in ("train_ct", "train_mr", "train_crop") if k in cohorts],
             "val": [str(cohorts[k]) for k in VAL_SPLITS if k in cohorts] or None,
@@ -76,6 +79,12 @@ def train_model(plan: DemoPlan, cohorts: dict, space_path: Path, run_dir: Path, 
         "optim": {"lr": plan.lr},
         "scheduler": {"kind": "cosine", "warmup_steps": plan.warmup_steps},
     }
+
+
+def train_model(plan: DemoPlan, cohorts: dict, space_path: Path, run_dir: Path, minutes: float) -> dict:
+    from ..training import train
+
+    cfg = training_config(plan, cohorts, space_path, minutes)
     resume = (run_dir / "last.pt").exists()
     return train(cfg, run_dir, resume=resume)
 

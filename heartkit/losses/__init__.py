@@ -10,6 +10,7 @@ from .faces import face_centroids, face_normals
 from .nearest import NearestIndex, nearest_bruteforce, nearest_indices
 from .normal import normal_loss
 from .point import match_faces, point_loss
+from .regularize import edge_length_loss, laplacian_loss, vertex_gcn_loss
 from .segmentation import segmentation_loss, soft_dice
 from .topology import MeshTopology
 from .total import LossConfig, total_loss
@@ -21,4 +22,5 @@ __all__ = [
     "segmentation_loss", "soft_dice",
     "NearestIndex", "nearest_indices", "nearest_bruteforce",
     "face_centroids", "face_normals",
+    "laplacian_loss", "edge_length_loss", "vertex_gcn_loss",
 ]

@@ -1,14 +1,20 @@
-"""U-Net segmentation head with deep supervision (one occupancy channel), training only.
+"""U-Net segmentation head with deep supervision: heart-occupancy logits (training only), or class logits.
+
+With ``out_channels=1`` (the default) it is HeartDeformNet's auxiliary head; with
+``out_channels=8`` it is the decoder of the baseline :class:`heartkit.nn.unet.ResidualUNet`.
 
 The method: docs/method.md §4.5.
 """
 
 from __future__ import annotations
 
+import numbers
+
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+from ..errors import InputError
 from .encoder import ConvNormAct
 
 __all__ = ["DecoderBlock", "SegmentationDecoder"]
@@ -33,7 +39,7 @@ class DecoderBlock(nn.Module):
 
 
 class SegmentationDecoder(nn.Module):
-    """Isensee U-Net decoder over the encoder's 5 levels; logits of heart occupancy.
+    """Isensee U-Net decoder over the encoder's 5 levels; logits of heart occupancy (or of ``out_channels`` classes).
 
     Deep supervision as the original: 1x1 logits at levels 2, 1, 0 are summed
     coarse-to-fine (``up(up(s2) + s1) + s0``) into the full-resolution output.
@@ -42,13 +48,19 @@ class SegmentationDecoder(nn.Module):
         encoder_widths: the encoder's 5 widths.
         widths: 4 decoder-block widths, coarse to fine (CPU 32/16/8/4, original 64/32/16/4).
         deep_supervision: also return the level-1 and level-2 partial sums.
+        out_channels: logit channels ``C`` (1: heart occupancy, HeartDeformNet's head; 8: the
+            classes 0..7 of :data:`heartkit.labels.STRUCTURES` plus background, the UNet baseline).
+            Parameter names do not depend on it.
 
-    Forward: the encoder's 5 feature volumes -> list of logits, ``[B, 1, N, N, N]``
-    first, then (deep supervision) ``[B, 1, N/2, ...]`` and ``[B, 1, N/4, ...]``.
+    Forward: the encoder's 5 feature volumes -> list of float32 logits (grid frame of the input cube),
+    ``[B, C, N, N, N]`` first, then (deep supervision) ``[B, C, N/2, ...]`` and ``[B, C, N/4, ...]``.
     """
 
-    def __init__(self, encoder_widths, widths, deep_supervision: bool = True):
+    def __init__(self, encoder_widths, widths, deep_supervision: bool = True, out_channels: int = 1):
         super().__init__()
+        if not isinstance(out_channels, numbers.Integral) or isinstance(out_channels, bool) or out_channels < 1:
+            raise InputError(f"out_channels: must be a positive integer, got {out_channels!r}")
+        out_channels = int(out_channels)
         e = list(encoder_widths)
         w = list(widths)
         self.blocks = nn.ModuleList([
@@ -57,9 +69,10 @@ class SegmentationDecoder(nn.Module):
             DecoderBlock(w[1], e[1], w[2]),
             DecoderBlock(w[2], e[0], w[3], last=True),
         ])
-        self.out2 = nn.Conv3d(w[1], 1, 1)
-        self.out1 = nn.Conv3d(w[2], 1, 1)
-        self.out0 = nn.Conv3d(w[3], 1, 1)
+        self.out2 = nn.Conv3d(w[1], out_channels, 1)
+        self.out1 = nn.Conv3d(w[2], out_channels, 1)
+        self.out0 = nn.Conv3d(w[3], out_channels, 1)
+        self.out_channels = out_channels
         self.deep_supervision = deep_supervision
 
     def forward(self, feats: list[torch.Tensor]) -> list[torch.Tensor]:

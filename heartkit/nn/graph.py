@@ -1,4 +1,4 @@
-"""The template's mesh graph as the scaled normalised Laplacian ``L~ = 2 L / lambda_max - I``.
+"""A vertex graph (a template's mesh, or a control lattice) as the scaled normalised Laplacian ``L~ = 2 L / lambda_max - I``.
 
 The method: docs/method.md §4.3.
 """
@@ -13,7 +13,8 @@ import torch
 
 from ..errors import InputError
 
-__all__ = ["mesh_edges", "normalized_laplacian", "scaled_laplacian", "apply_sparse", "csr"]
+__all__ = ["mesh_edges", "lattice_edges", "normalized_laplacian", "scaled_laplacian", "scaled_laplacian_from_edges",
+           "apply_sparse", "csr"]
 
 
 def mesh_edges(faces, n_vertices: int) -> np.ndarray:
@@ -36,19 +37,62 @@ def mesh_edges(faces, n_vertices: int) -> np.ndarray:
     return np.unique(e, axis=0)
 
 
-def normalized_laplacian(faces, n_vertices: int) -> sp.csr_matrix:
-    """``L = I - D^-1/2 A D^-1/2`` of the mesh graph (A: 0/1 adjacency), scipy CSR float64 ``(n, n)``.
+def lattice_edges(shape) -> np.ndarray:
+    """The 6-neighbour edges of an ``l x m x n`` lattice of points.
 
-    An isolated vertex (no edge) gets a 1 on the diagonal and nothing else.
+    Point ``(a, b, c)`` has id ``(a m + b) n + c`` (C order), the order of
+    ``np.meshgrid(..., indexing="ij").reshape(-1, 3)`` and so of
+    :attr:`heartkit.space.ffd.FreeFormDeformation.control_points`.
+
+    Args:
+        shape: ``(l, m, n)``, each >= 1.
+    Returns:
+        ``(e, 2)`` int64, each edge once with ``a < b``, sorted;
+        ``e = (l-1) m n + l (m-1) n + l m (n-1)``.
     """
-    e = mesh_edges(faces, n_vertices)
-    n = int(n_vertices)
+    try:
+        lat = tuple(int(x) for x in shape)
+    except (TypeError, ValueError):
+        raise InputError(f"shape: expected three point counts (l, m, n), got {shape!r}") from None
+    if len(lat) != 3 or min(lat) < 1:
+        raise InputError(f"shape: expected three point counts >= 1, got {shape!r}")
+    ids = np.arange(int(np.prod(lat)), dtype=np.int64).reshape(lat)
+    parts = [
+        np.stack([ids[:-1, :, :].ravel(), ids[1:, :, :].ravel()], 1),
+        np.stack([ids[:, :-1, :].ravel(), ids[:, 1:, :].ravel()], 1),
+        np.stack([ids[:, :, :-1].ravel(), ids[:, :, 1:].ravel()], 1),
+    ]
+    return np.unique(np.concatenate(parts), axis=0)
+
+
+def _check_edges(edges, n_vertices: int) -> np.ndarray:
+    """``edges`` as unique ``(e, 2)`` int64 rows ``a < b`` (sorted; self-loops dropped), ids checked against ``n``."""
+    e = np.asarray(edges)
+    if e.ndim != 2 or e.shape[1] != 2 or (e.size and not np.issubdtype(e.dtype, np.integer)):
+        raise InputError(f"edges: expected (e, 2) int vertex ids, got shape {e.shape} dtype {e.dtype}")
+    e = e.astype(np.int64, copy=False)
+    if e.size and (e.min() < 0 or e.max() >= n_vertices):
+        raise InputError(f"edges: vertex ids must be in [0, {n_vertices}), got [{e.min()}, {e.max()}]")
+    e = np.sort(e, axis=1)
+    e = e[e[:, 0] != e[:, 1]]
+    return np.unique(e, axis=0)
+
+
+def _normalized_laplacian_of_edges(e: np.ndarray, n: int) -> sp.csr_matrix:
     A = sp.coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)).tocsr()
     deg = np.asarray(A.sum(1)).ravel()
     dinv = np.zeros(n)
     dinv[deg > 0] = 1.0 / np.sqrt(deg[deg > 0])
     Dm = sp.diags(dinv)
     return (sp.eye(n, format="csr") - Dm @ A @ Dm).tocsr()
+
+
+def normalized_laplacian(faces, n_vertices: int) -> sp.csr_matrix:
+    """``L = I - D^-1/2 A D^-1/2`` of the mesh graph (A: 0/1 adjacency), scipy CSR float64 ``(n, n)``.
+
+    An isolated vertex (no edge) gets a 1 on the diagonal and nothing else.
+    """
+    return _normalized_laplacian_of_edges(mesh_edges(faces, n_vertices), int(n_vertices))
 
 
 def _lambda_max(L: sp.csr_matrix) -> float:
@@ -62,11 +106,9 @@ def _lambda_max(L: sp.csr_matrix) -> float:
 
 
 def scaled_laplacian(faces, n_vertices: int) -> tuple[torch.Tensor, float]:
-    """The Chebyshev operator ``L~ = 2 L / lambda_max - I`` of the template graph.
+    """The Chebyshev operator ``L~ = 2 L / lambda_max - I`` of the template's mesh graph.
 
-    ``lambda_max`` (largest eigenvalue of ``L``, in (0, 2]) is computed once with
-    :func:`scipy.sparse.linalg.eigsh` (dense ``eigvalsh`` for small graphs), so
-    the spectrum of ``L~`` lies in ``[-1, 1]``.
+    :func:`scaled_laplacian_from_edges` of the mesh's :func:`mesh_edges`.
 
     Args:
         faces: ``(f, 3)`` int triangle vertex ids of the template.
@@ -74,8 +116,30 @@ def scaled_laplacian(faces, n_vertices: int) -> tuple[torch.Tensor, float]:
     Returns:
         ``(L~, lambda_max)``: a sparse CSR float32 tensor ``[n, n]`` (symmetric) and a float.
     """
-    L = normalized_laplacian(faces, n_vertices)
-    lam = _lambda_max(L) if L.nnz > n_vertices else 1.0
+    return scaled_laplacian_from_edges(mesh_edges(faces, n_vertices), n_vertices)
+
+
+def scaled_laplacian_from_edges(edges, n_vertices: int) -> tuple[torch.Tensor, float]:
+    """The Chebyshev operator ``L~ = 2 L / lambda_max - I`` of any undirected graph.
+
+    ``L = I - D^-1/2 A D^-1/2`` with ``A`` the 0/1 adjacency of ``edges``
+    (an edge given twice, in either order, counts once; self-loops are dropped;
+    an isolated vertex gets ``L_ii = 1``). ``lambda_max`` (largest eigenvalue of
+    ``L``, in (0, 2]) is computed once with :func:`scipy.sparse.linalg.eigsh`
+    (dense ``eigvalsh`` for small graphs), so the spectrum of ``L~`` lies in ``[-1, 1]``;
+    without edges ``lambda_max`` is taken as 1.
+
+    Args:
+        edges: ``(e, 2)`` int vertex ids (e.g. :func:`mesh_edges`, :func:`lattice_edges`).
+        n_vertices: ``n``.
+    Returns:
+        ``(L~, lambda_max)``: a sparse CSR float32 tensor ``[n, n]`` (symmetric, sorted indices) and a float.
+    """
+    n = int(n_vertices)
+    if n < 0:
+        raise InputError(f"n_vertices: must be >= 0, got {n_vertices}")
+    L = _normalized_laplacian_of_edges(_check_edges(edges, n), n)
+    lam = _lambda_max(L) if L.nnz > n else 1.0
     Lt = (2.0 / lam) * L - sp.eye(L.shape[0])
     Lt = sp.csr_matrix(Lt)
     Lt.sort_indices()

@@ -15,12 +15,10 @@ from torch import nn
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
-from .block import DeformationBlock
+from ._trunk import build_trunk, check_image
+from ._trunk import n_params as _n_params
 from .config import ModelConfig
-from .decoder import SegmentationDecoder
 from .device import default_device
-from .encoder import Encoder
-from .fourier import FourierFeatures
 from .graph import csr as _csr
 from .graph import scaled_laplacian
 from .timing import null_timer
@@ -31,10 +29,6 @@ log = get_logger(__name__)
 
 CHECKPOINT_KIND = "heartkit.HeartDeformNet"
 CHECKPOINT_VERSION = 1
-
-
-def _n_params(m: nn.Module | None) -> int:
-    return 0 if m is None else sum(p.numel() for p in m.parameters())
 
 
 class HeartDeformNet(nn.Module):
@@ -50,7 +44,13 @@ class HeartDeformNet(nn.Module):
     vertices ``[n, 3]`` float32 grid frame, ``L~`` (sparse ``[n, n]``, kept as its CSR arrays), and per block
     ``W_b`` ``[n, c_b]`` float32 and ``handles_b`` ``[c_b]`` int64.
     The Fourier matrix ``B`` is saved (fixed seed, part of the model).
+
+    Subclasses change how a block's per-vertex mesh becomes its output mesh by
+    overriding :meth:`_handle_mesh` (e.g. :class:`~heartkit.nn.vertexnet.VertexGCN`: no W).
     """
+
+    #: the ``kind`` its checkpoints carry (and :meth:`from_checkpoint` requires)
+    checkpoint_kind = CHECKPOINT_KIND
 
     def __init__(self, config: ModelConfig, space, device=None):
         super().__init__()
@@ -58,24 +58,13 @@ class HeartDeformNet(nn.Module):
             raise InputError(f"config: expected a ModelConfig, got {type(config).__name__}")
         self.config = config
         c = config
-        self.encoder = Encoder(c.in_channels, c.encoder_widths, c.dropout)
-        self.decoder = SegmentationDecoder(c.encoder_widths, c.decoder_widths, c.deep_supervision) if c.seg_head else None
-        self.fourier = FourierFeatures(c.fourier_features, c.fourier_sigma, c.fourier_seed)
-        blocks = []
-        vc = self.fourier.out_features
-        for b in range(c.n_blocks):
-            ic = sum(c.encoder_widths[l] for l in c.block_levels[b])
-            bridge = c.gcn_bridge[b - 1] if b > 0 else None
-            blocks.append(DeformationBlock(c.block_levels[b], ic, vc, c.gcn_hidden[b], bridge,
-                                           c.cheb_order, c.gcn_res_blocks, c.displacement_scale))
-            vc = c.gcn_hidden[b]
-        self.blocks = nn.ModuleList(blocks)
+        self.encoder, self.decoder, self.fourier, self.blocks = build_trunk(c)
         self.handle_counts = tuple(c.handle_counts)
         self._install_space(space, self.handle_counts)
         self.to(default_device() if device is None else torch.device(device))
         d = self.describe()
-        log.info("HeartDeformNet: %s parameters (encoder %s, decoder %s, GCN %s); %d vertices, handles %s, device %s",
-                 f"{d['total']:,}", f"{d['encoder']:,}", f"{d['decoder']:,}", f"{d['gcn']:,}",
+        log.info("%s: %s parameters (encoder %s, decoder %s, GCN %s); %d vertices, handles %s, device %s",
+                 type(self).__name__, f"{d['total']:,}", f"{d['encoder']:,}", f"{d['decoder']:,}", f"{d['gcn']:,}",
                  d["vertices"], list(self.handle_counts), self.device)
 
     # ------------------------------------------------------------------ space
@@ -172,15 +161,18 @@ class HeartDeformNet(nn.Module):
 
     # ------------------------------------------------------------------ forward
     def _check_image(self, image: torch.Tensor):
-        if not torch.is_tensor(image) or image.dim() != 5:
-            raise InputError(f"image: expected a tensor [B, {self.config.in_channels}, N, N, N], got "
-                             f"{tuple(image.shape) if torch.is_tensor(image) else type(image).__name__}")
-        B, C, I, J, K = image.shape
-        if C != self.config.in_channels or not (I == J == K) or I % 16:
-            raise InputError(f"image: expected [B, {self.config.in_channels}, N, N, N] with N a multiple of 16, "
-                             f"got {tuple(image.shape)}")
-        if image.device != self.device:
-            raise InputError(f"image: on {image.device}, the model is on {self.device} (use model.device)")
+        check_image(image, self.config.in_channels, self.device)
+
+    def _handle_mesh(self, b: int, S: torch.Tensor) -> torch.Tensor:
+        """Block ``b``'s output mesh from its per-vertex mesh: ``V = W_b S[:, handles_b]``.
+
+        Args:
+            b: block index.
+            S: ``[B, n, 3]`` float32, grid frame.
+        Returns:
+            ``V`` ``[B, n, 3]`` float32, grid frame.
+        """
+        return torch.matmul(self.weights(b), S[:, self.handles(b)])
 
     def forward(self, image: torch.Tensor, with_seg: bool | None = None, timer=null_timer) -> dict:
         """Predict the meshes of every block.
@@ -215,7 +207,7 @@ class HeartDeformNet(nn.Module):
         for b, blk in enumerate(self.blocks):
             S, vf = blk(S, feats, vf, Lt, timer)
             with timer("wp"):
-                V = torch.matmul(self.weights(b), S[:, self.handles(b)])
+                V = self._handle_mesh(b, S)
             outs.append({"S": S, "V": V, "count": int(self.handle_counts[b])})
         return {"blocks": outs, "seg": seg}
 
@@ -256,7 +248,7 @@ class HeartDeformNet(nn.Module):
         from ..space.defaults import space_recipe
 
         payload = {
-            "kind": CHECKPOINT_KIND,
+            "kind": self.checkpoint_kind,
             "version": CHECKPOINT_VERSION,
             "config": self.config.to_dict(),
             "state_dict": {k: v.detach().cpu().clone() for k, v in self.state_dict().items()},
@@ -277,8 +269,10 @@ class HeartDeformNet(nn.Module):
             FileFormatError: the payload is not a heartkit model checkpoint.
             MismatchError: ``space`` is not the one the checkpoint was made with.
         """
-        if not isinstance(payload, dict) or payload.get("kind") != CHECKPOINT_KIND:
-            raise FileFormatError("payload: not a heartkit HeartDeformNet checkpoint")
+        if not isinstance(payload, dict) or payload.get("kind") != cls.checkpoint_kind:
+            theirs = payload.get("kind") if isinstance(payload, dict) else None
+            other = f" (it is a {theirs!r} checkpoint)" if isinstance(theirs, str) and theirs.startswith("heartkit.") else ""
+            raise FileFormatError(f"payload: not a heartkit {cls.__name__} checkpoint{other}")
         need = {"config", "state_dict", "space_hash"}
         if not need <= set(payload):
             raise FileFormatError(f"payload: checkpoint lacks {sorted(need - set(payload))}")

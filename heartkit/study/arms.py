@@ -1,0 +1,101 @@
+"""The study's arms: the methods the paper compares, its handle counts, its loss ablations, its crop augmentation.
+
+Every arm is the kit's training recipe (``make demo``'s) with one thing changed; :data:`ARMS` lists them
+in the order of the report. ``groups`` says which of the report's tables an arm appears in (``ours`` is
+the reference of every table).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ..errors import InputError
+
+__all__ = ["Arm", "ARMS", "GROUPS", "METHODS", "select_arms"]
+
+#: network families: the kit's model and the paper's three baselines
+METHODS = ("ours", "ffd", "vertex_gcn", "unet_mc")
+#: the report's tables
+GROUPS = ("methods", "handles", "losses", "completion", "motion")
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One configuration of the study.
+
+    Attributes:
+        name: the arm's id (``--only NAME``; folder ``arms/NAME``).
+        method: one of :data:`METHODS`.
+        groups: the report tables it appears in (:data:`GROUPS`).
+        label: its name in tables.
+        description: one line on what changes against ``ours``.
+        handles: handle counts per block (mesh methods with biharmonic W), else None.
+        k: the biharmonic power (2; 3 for triharmonic).
+        overrides: ``((section, key, value), ...)`` set on the training config.
+        crop_data: train on the cropped-image cohort too (the crop augmentation's data half).
+    """
+
+    name: str
+    method: str
+    groups: tuple
+    label: str
+    description: str
+    handles: tuple | None = (75, 75, 600)
+    k: int = 2
+    overrides: tuple = field(default_factory=tuple)
+    crop_data: bool = True
+
+    @property
+    def space_counts(self) -> tuple:
+        """Handle counts the arm's deformation space must hold (75 and 600 for arms without own handles)."""
+        return tuple(sorted(set(self.handles))) if self.handles else (75, 600)
+
+
+ARMS: tuple[Arm, ...] = (
+    Arm("ours", "ours", GROUPS, "Ours (75/75/600)", "the kit's model: biharmonic handles 75/75/600"),
+    Arm("ffd", "ffd", ("methods", "motion"), "FFD (HeartFFDNet-style)",
+        "same encoder; the GCN moves a Bernstein control lattice, the template deformed by FFD", handles=None,
+        # S = V here: the same loss as 0.5/0.5 with the consistency term 0, each term computed once
+        overrides=(("loss", "weight_V", 1.0), ("loss", "weight_S", 0.0), ("loss", "consistency", 0.0))),
+    Arm("vertex_gcn", "vertex_gcn", ("methods", "motion"), "Vertex GCN (MeshDeformNet-style)",
+        "same encoder and GCN; per-vertex displacements, no W; Laplacian and edge-length regularisation",
+        handles=(75, 75, 600)),
+    Arm("unet_mc", "unet_mc", ("methods", "motion"), "3D UNet + marching cubes",
+        "same encoder with an 8-class decoder (cross-entropy + Dice); meshes by marching cubes", handles=None),
+    Arm("handles_75_75_75", "ours", ("handles",), "Handles 75/75/75", "last block 75 handles", handles=(75, 75, 75)),
+    Arm("handles_75_75_150", "ours", ("handles",), "Handles 75/75/150", "last block 150 handles", handles=(75, 75, 150)),
+    Arm("handles_75_75_300", "ours", ("handles",), "Handles 75/75/300", "last block 300 handles", handles=(75, 75, 300)),
+    Arm("handles_600_600_600", "ours", ("handles",), "Handles 600/600/600", "600 handles in every block",
+        handles=(600, 600, 600)),
+    Arm("no_cap_losses", "ours", ("losses",), "No cap losses", "no coplanar or orthogonal cap terms",
+        overrides=(("loss", "cap_weight", 0.0),)),
+    Arm("no_consistency", "ours", ("losses",), "No S-V consistency", "no ||S - V||^2 term",
+        overrides=(("loss", "consistency", 0.0),)),
+    Arm("no_seg_head", "ours", ("losses",), "No segmentation head", "no segmentation decoder or loss",
+        overrides=(("model", "seg_head", False),)),
+    Arm("no_bbox_mask", "ours", ("losses",), "No bounding-box mask", "predicted faces outside the truth's box count too",
+        overrides=(("loss", "bbox_mask", False),)),
+    Arm("k3", "ours", ("losses",), "Triharmonic (k = 3)", "W from the triharmonic (k = 3) system", k=3),
+    Arm("no_crop_aug", "ours", ("completion",), "No crop augmentation",
+        "no random-crop augmentation and no cropped-image cohort", overrides=(("augment", "crop_prob", 0.0),),
+        crop_data=False),
+)
+
+_BY_NAME = {a.name: a for a in ARMS}
+
+
+def select_arms(only=None) -> list[Arm]:
+    """The arms to run: all of :data:`ARMS`, or those named in ``only`` (in :data:`ARMS` order; ``ours``
+    is always added, since every comparison is made against it).
+
+    Raises:
+        InputError naming ``--only`` and the known arms for an unknown name.
+    """
+    if not only:
+        return list(ARMS)
+    names = [str(n) for n in only]
+    unknown = [n for n in names if n not in _BY_NAME]
+    if unknown:
+        raise InputError(f"--only: unknown arm(s) {unknown}; known: {', '.join(_BY_NAME)}")
+    want = set(names) | {"ours"}
+    return [a for a in ARMS if a.name in want]

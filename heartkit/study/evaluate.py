@@ -1,0 +1,194 @@
+"""Test one trained arm on the study's held-out subjects: static cases, cropped copies, 4D series.
+
+Every arm is measured by the same code on the same files: each network's output becomes a world-mm
+surface with ``RegionId`` (the template's meshes for the mesh methods, marching cubes of the predicted
+labels for ``unet_mc``), and :func:`heartkit.metrics.evaluate.evaluate_case` scores it against the
+subject's labels and truth surface. Images are read whole (``roi="full"``): the test fields
+(190-250 mm) are the training fields.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .._log import get_logger, progress
+from ..labels import STRUCTURES
+from .arms import Arm
+from .completion import crop_top, vertex_shift_mm
+from .plan import StudyPlan
+
+log = get_logger(__name__)
+
+__all__ = ["ArmModel", "load_arm", "evaluate_arm"]
+
+NAMES = list(STRUCTURES.values())
+#: what a segmentation's meshes can be scored on (no caps)
+SEG_METRICS = ("dice", "hd", "assd", "self_intersection_pct", "intersect_other_pct")
+
+
+def _cases(folder: Path) -> list[Path]:
+    return sorted(p for p in Path(folder).iterdir() if (p / "image.nii.gz").exists())
+
+
+def _series(folder: Path) -> list[Path]:
+    return sorted(p for p in Path(folder).iterdir() if (p / "phase_00").is_dir())
+
+
+class ArmModel:
+    """A trained arm, ready to mesh images: ``mesh(image, affine, modality)`` -> (world-mm PolyData, seconds)."""
+
+    def __init__(self, arm: Arm, model, space):
+        from ..prediction import Predictor
+
+        self.arm, self.model, self.space = arm, model.eval(), space
+        self.size = int(model.config.input_size)
+        self.predictor = None if arm.method == "unet_mc" else Predictor(self.model, space)
+
+    @property
+    def correspondence(self) -> bool:
+        """Whether vertex ids follow the template (every mesh method; not marching cubes)."""
+        return self.predictor is not None
+
+    def mesh(self, image, affine, modality: str, name: str = "image"):
+        if self.predictor is not None:
+            p = self.predictor.predict_array(image, affine, modality, name=name, roi="full")
+            return p.mesh(-1, "S"), float(p.seconds)
+        from ..prediction.image import prepare_array
+        from ..prediction.labels import labels_to_mesh, predict_labels
+
+        t0 = time.perf_counter()
+        prep = prepare_array(image, affine, self.size, modality=modality, name=name)
+        lab = predict_labels(self.model, prep.tensor.to(next(self.model.parameters()).device))
+        secs = time.perf_counter() - t0
+        if not lab.any():  # the segmentation found no structure at all: nothing to mesh
+            log.warning("%s: %s predicts no structure in %s", self.arm.name, self.arm.method, name)
+            return None, secs
+        return labels_to_mesh(lab, prep.cube), secs
+
+
+def load_arm(arm: Arm, plan: StudyPlan, run_dir: Path, space) -> ArmModel:
+    """The arm's best checkpoint (``run_dir/best.pt``, chosen on the validation split) as an :class:`ArmModel`."""
+    from ..nn.checkpoint import read_checkpoint
+    from ..nn.device import default_device
+    from ..training.config import resolve_config
+    from .train import arm_model_fn
+
+    cfg = resolve_config(Path(run_dir) / "config.yaml")
+    fn = arm_model_fn(arm, plan)
+    dev = default_device()
+    if fn is None:
+        from ..nn import HeartDeformNet, ModelConfig
+
+        model = HeartDeformNet(ModelConfig.from_dict(cfg["model"]), space, device=dev)
+    else:
+        model = fn(cfg["model"], space, dev)
+    model.load_state_dict(read_checkpoint(Path(run_dir) / "best.pt")["state_dict"])
+    return ArmModel(arm, model, space)
+
+
+def _params(model) -> dict:
+    n = lambda m: 0 if m is None else sum(p.numel() for p in m.parameters())  # noqa: E731
+    total = n(model)
+    enc = n(getattr(model, "encoder", None))
+    return {"encoder": enc, "decoder": total - enc, "total": total}
+
+
+def _static(am: ArmModel, folder: Path) -> tuple[list[dict], list[float]]:
+    from ..io.nifti import read_nifti
+    from ..metrics.evaluate import evaluate_case
+    from ..prediction.image import read_modality
+
+    rows, secs = [], []
+    for c in progress(_cases(folder), desc=f"{am.arm.name}: test {folder.name}", leave=False):
+        img, aff = read_nifti(c / "image.nii.gz", ndim=3, dtype=np.float32)
+        lab, laff = read_nifti(c / "label.nii.gz")
+        mesh, s = am.mesh(img, aff, read_modality(c / "image.nii.gz") or "ct", name=str(c))
+        truth = c / "truth.vtp"
+        if mesh is None:  # an empty segmentation: Dice 0, no distances
+            r = {"dice": {n: 0.0 for n in [*NAMES, "WH"]}}
+        else:
+            r = evaluate_case(mesh, lab, laff, truth_mesh=truth if truth.exists() else None,
+                              metrics=None if am.correspondence else SEG_METRICS)
+        rows.append({"case": c.name, **{k: r.get(k, {}) for k in ("dice", "hd", "assd", "self_intersection_pct",
+                                                                   "intersect_other_pct", "cap_coplanarity",
+                                                                   "cap_wall_orthogonality")}})
+        secs.append(s)
+    return rows, secs
+
+
+def _completion(am: ArmModel, folder: Path, plan: StudyPlan) -> dict:
+    """Mean vertex shift (mm) per structure between predictions of cropped and uncropped test images."""
+    from ..io.nifti import read_nifti
+
+    region = am.space.template.region
+    per = []
+    for c in progress(_cases(folder)[: plan.completion_cases], desc=f"{am.arm.name}: completion", leave=False):
+        img, aff = read_nifti(c / "image.nii.gz", ndim=3, dtype=np.float32)
+        ref, _ = am.mesh(img, aff, "ct", name=str(c))
+        row = []
+        for f in plan.fractions:
+            ci, ca = crop_top(img, aff, f)
+            m, _ = am.mesh(ci, ca, "ct", name=f"{c} cropped {100 * f:.1f}%")
+            row.append(vertex_shift_mm(np.asarray(m.points), np.asarray(ref.points), region))
+        per.append(row)
+    names = list(per[0][0]) if per else []
+    p2p = {s: [float(np.mean([r[i][s] for r in per])) for i in range(len(plan.fractions))] for s in names}
+    return {"fractions": list(plan.fractions), "p2p_mm": p2p, "n": len(per)}
+
+
+def _motion(am: ArmModel, folder: Path) -> dict:
+    """Per-phase whole-heart Dice and LV volumes of every held-out series."""
+    from ..io.nifti import read_nifti
+    from ..metrics.dice import dice
+    from ..metrics.motion import ejection_fraction, mesh_volumes_ml, phase_folders, truth_volumes_ml
+    from ..metrics.surface import as_surface
+    from ..metrics.voxelize import mesh_to_labels
+
+    out = []
+    for s in progress(_series(folder), desc=f"{am.arm.name}: 4D series", leave=False):
+        truth, _ = truth_volumes_ml(s, structures=("LV",))
+        dices, lv = [], []
+        for ph in phase_folders(s):
+            img, aff = read_nifti(ph / "image.nii.gz", ndim=3, dtype=np.float32)
+            lab, laff = read_nifti(ph / "label.nii.gz")
+            mesh, _ = am.mesh(img, aff, "ct", name=str(ph))
+            if mesh is None:
+                pl = np.zeros(lab.shape, np.uint8)
+            else:
+                surf = as_surface(mesh, "mesh")
+                pl = mesh_to_labels(surf.vertices, surf.faces, surf.face_region, lab.shape, laff)
+            dices.append(float(dice(pl, lab)["WH"]))
+            if am.correspondence:
+                lv.append(mesh_volumes_ml(mesh, ("LV",))["LV"])
+            else:  # marching cubes of a segmentation: the LV label's own volume
+                lv.append(float((pl == 3).sum() * abs(np.linalg.det(laff[:3, :3])) / 1000.0))
+        out.append({"series": s.name, "dice_wh": dices, "lv_ml_pred": lv, "lv_ml_truth": list(truth["LV"]),
+                    "ef_pred": ejection_fraction(lv), "ef_truth": ejection_fraction(truth["LV"])})
+    return {"series": out, "correspondence": am.correspondence}
+
+
+def evaluate_arm(am: ArmModel, plan: StudyPlan, cohorts: dict, summary: dict) -> dict:
+    """The arm's ``eval.json`` dict (the schema of :mod:`heartkit.study.report`)."""
+    arm = am.arm
+    cases, secs = {}, []
+    for mod in ("ct", "mr"):
+        if f"test_{mod}" in cohorts:
+            cases[mod], s = _static(am, cohorts[f"test_{mod}"])
+            secs += s
+    completion = _completion(am, cohorts["test_ct"], plan) if "completion" in arm.groups and am.correspondence else None
+    motion = _motion(am, cohorts["test_4d"]) if "motion" in arm.groups and "test_4d" in cohorts else None
+    desc = am.model.describe() if hasattr(am.model, "describe") else {}
+    return {
+        "arm": arm.name, "method": arm.method, "group": list(arm.groups), "label": arm.label,
+        "description": arm.description, "params": _params(am.model),
+        "handles": list(arm.handles) if arm.method == "ours" else None,
+        "controls": int(desc["controls"]) if "controls" in desc else None,
+        "train": {"steps": int(summary.get("steps", 0)), "epochs": int(summary.get("epochs", 0)),
+                  "seconds": float(summary.get("seconds", 0.0)),
+                  "best_val_dice": summary.get("best_value") if summary.get("monitor") == "val_dice" else None},
+        "inference_seconds": float(np.mean(secs)) if secs else None,
+        "cases": cases, "completion": completion, "motion": motion,
+    }

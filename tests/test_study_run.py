@@ -1,0 +1,68 @@
+"""``heartkit study --fast`` end to end through the CLI: every arm trained and tested, every table, resumable."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from heartkit.study.arms import ARMS
+
+TABLES = ("(a) Comparison with other methods", "(b) Number of control handles", "(c) Loss terms", "(d) Mesh quality",
+          "(e) Model size", "(f) Shape completion", "(g) The cardiac cycle", "Appendix: paired tests")
+
+
+def _study(out: Path, *extra) -> subprocess.CompletedProcess:
+    env = dict(os.environ, HEARTKIT_FAST="1", HEARTKIT_NO_PROGRESS="1")
+    return subprocess.run([sys.executable, "-m", "heartkit.cli", "study", "--out", str(out), *extra],
+                          capture_output=True, text=True, env=env, timeout=1500)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "run"
+    r = _study(out)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return out
+
+
+def test_every_arm_and_every_table(study):
+    m = json.loads((study / "metrics.json").read_text())
+    assert set(m["arms"]) == {a.name for a in ARMS}
+    assert m["n_test"] == {"ct": 2, "mr": 2}
+    for name, a in m["arms"].items():
+        for mod in ("ct", "mr"):
+            wh = a[mod]["dice_s"]["WH"]
+            assert wh is None or 0.0 <= wh <= 1.0, (name, mod, wh)
+            assert set(a[mod]["dice_s"]) >= {"Myo", "LA", "LV", "RA", "RV", "Ao", "PA", "WH"}
+    assert m["arms"]["ours"]["params"]["encoder"] == m["arms"]["unet_mc"]["params"]["encoder"]  # same encoder
+    assert m["arms"]["ffd"]["controls"] == 64 and m["arms"]["ours"]["handles"] == [75, 75, 600]
+    assert set(m["p_values"]) == {a.name for a in ARMS} - {"ours"}
+    report = (study / "report.md").read_text()
+    for t in TABLES:
+        assert t in report, t
+    assert m["arms"]["ours"]["completion"]["fractions"] == [0.0, 0.075, 0.15, 0.225, 0.3]
+    assert m["arms"]["no_crop_aug"]["completion"] is not None
+    for name in ("ours", "ffd", "vertex_gcn", "unet_mc"):
+        assert m["arms"][name]["motion"] is not None, name
+    for png in (study / "figures").glob("*.png"):
+        assert png.stat().st_size > 2000
+
+
+def test_a_finished_study_resumes_without_training_again(study):
+    before = {a.name: (study / "arms" / a.name / "eval.json").stat().st_mtime_ns for a in ARMS}
+    r = _study(study)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "0 arm(s) to run" in r.stderr
+    assert before == {a.name: (study / "arms" / a.name / "eval.json").stat().st_mtime_ns for a in ARMS}
+
+
+def test_bad_arguments_fail_before_training(tmp_path):
+    r = _study(tmp_path / "a", "--only", "ours", "bogus")
+    assert r.returncode == 2 and "--only: unknown arm" in r.stderr and not (tmp_path / "a").exists()
+    r = _study(tmp_path / "b", "--minutes-per-arm", "0")
+    assert r.returncode == 2 and "--minutes-per-arm" in r.stderr and not (tmp_path / "b").exists()
