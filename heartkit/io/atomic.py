@@ -76,6 +76,30 @@ def atomic_write_bytes(path, data: bytes) -> Path:
     return Path(path)
 
 
+def json_safe(o):
+    """A strict-JSON copy of ``o``: NaN and infinities become None, numpy scalars and arrays Python
+    numbers and lists, tuples lists, paths strings, dict keys strings."""
+    import math
+
+    import numpy as np
+
+    if isinstance(o, dict):
+        return {str(k): json_safe(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [json_safe(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return json_safe(o.tolist())
+    if isinstance(o, (bool, np.bool_)):
+        return bool(o)
+    if isinstance(o, (int, np.integer)):
+        return int(o)
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(float(o)) else None
+    if isinstance(o, Path):
+        return str(o)
+    return o
+
+
 def atomic_write_json(path, obj, indent: int = 2) -> Path:
     """Write ``obj`` as JSON to ``path`` atomically (numpy scalars and arrays allowed)."""
 

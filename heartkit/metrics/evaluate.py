@@ -331,7 +331,7 @@ def write_results(rows, out_dir, overwrite: bool = False, motion=None) -> Path:
     import csv
     import io as _io
 
-    from ..io import atomic_dir, atomic_write_bytes, atomic_write_json
+    from ..io import atomic_dir, atomic_write_bytes, atomic_write_json, json_safe
 
     rows = list(rows)
     md = summary_table(rows)
@@ -345,7 +345,7 @@ def write_results(rows, out_dir, overwrite: bool = False, motion=None) -> Path:
     with atomic_dir(out_dir, overwrite=overwrite) as tmp:
         atomic_write_bytes(tmp / "per_case.csv", buf.getvalue().encode())
         atomic_write_bytes(tmp / "summary.md", md.encode())
-        atomic_write_json(tmp / "summary.json", _jsonable(summary_dict(rows)))
+        atomic_write_json(tmp / "summary.json", json_safe(summary_dict(rows)))
         if motion:
             from .motion import write_motion
 

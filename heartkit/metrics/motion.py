@@ -452,18 +452,6 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name.replace("/", "__")).strip("_") or "series"
 
 
-def _clean(o):
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, (float, np.floating)):
-        return float(o) if math.isfinite(o) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    return o
-
-
 def write_motion(results, out_dir) -> list[Path]:
     """Write the motion results of several series into ``out_dir`` (each file atomically).
 
@@ -475,7 +463,7 @@ def write_motion(results, out_dir) -> list[Path]:
     Returns:
         the written paths.
     """
-    from ..io.atomic import atomic_write_bytes, atomic_write_json
+    from ..io.atomic import atomic_write_bytes, atomic_write_json, json_safe
 
     results = list(results)
     summary = summarize_series(results)
@@ -487,7 +475,7 @@ def write_motion(results, out_dir) -> list[Path]:
     w.writeheader()
     w.writerows(rows)
     paths = [atomic_write_bytes(out / "motion_volumes.csv", buf.getvalue().encode()),
-             atomic_write_json(out / "motion_summary.json", _clean({"summary": summary, "series": results}))]
+             atomic_write_json(out / "motion_summary.json", json_safe({"summary": summary, "series": results}))]
     seen = set()
     for res in results:
         name = f"motion_{_slug(str(res.get('series', 'series')))}_{res['mesh']}_block{res['block']}.png"

@@ -7,3 +7,9 @@ runner writes it as ``arms/<ARM>/eval.json``). Modules: :mod:`.stats` (summaries
 tests against the reference arm) and :mod:`.report` (``metrics.json``, the figures and
 ``report.md``, laid out like the paper's tables).
 """
+
+from .arms import ARMS, Arm, select_arms
+from .plan import StudyPlan
+from .run import run_study
+
+__all__ = ["ARMS", "Arm", "StudyPlan", "run_study", "select_arms"]

@@ -52,9 +52,14 @@ class ArmModel:
         """Whether vertex ids follow the template (every mesh method; not marching cubes)."""
         return self.predictor is not None
 
-    def mesh(self, image, affine, modality: str, name: str = "image"):
+    def mesh(self, image, affine, modality: str, name: str = "image", cube=None):
+        """The arm's world-mm surface of ``image`` (``[I, J, K]``, voxel frame) and the seconds it took.
+
+        ``cube``: the :class:`~heartkit.frames.Cube` to read (default: fitted to the whole image, as in training);
+        mesh methods only.
+        """
         if self.predictor is not None:
-            p = self.predictor.predict_array(image, affine, modality, name=name, roi="full")
+            p = self.predictor.predict_array(image, affine, modality, name=name, roi="full" if cube is None else cube)
             return p.mesh(-1, "S"), float(p.seconds)
         from ..prediction.image import prepare_array
         from ..prediction.labels import labels_to_mesh, predict_labels
@@ -90,10 +95,9 @@ def load_arm(arm: Arm, plan: StudyPlan, run_dir: Path, space) -> ArmModel:
 
 
 def _params(model) -> dict:
-    n = lambda m: 0 if m is None else sum(p.numel() for p in m.parameters())  # noqa: E731
-    total = n(model)
-    enc = n(getattr(model, "encoder", None))
-    return {"encoder": enc, "decoder": total - enc, "total": total}
+    """Parameter counts: the encoder, everything else (graph blocks and segmentation head, or the UNet decoder)."""
+    d = model.describe()
+    return {"encoder": int(d["encoder"]), "decoder": int(d["total"] - d["encoder"]), "total": int(d["total"])}
 
 
 def _static(am: ArmModel, folder: Path) -> tuple[list[dict], list[float]]:
@@ -120,23 +124,32 @@ def _static(am: ArmModel, folder: Path) -> tuple[list[dict], list[float]]:
 
 
 def _completion(am: ArmModel, folder: Path, plan: StudyPlan) -> dict:
-    """Mean vertex shift (mm) per structure between predictions of cropped and uncropped test images."""
+    """Mean vertex shift (mm) per structure between predictions of cropped and uncropped test images.
+
+    The cropped image is read through the uncropped image's cube (the slices cut away read as
+    background), so the shift measures what the missing image content does to the mesh. Fitting a
+    new cube to the smaller image would also move and rescale the model's frame: a network that has
+    learnt where the heart sits in its cube better than where it sits in the image would then follow
+    the cube (about half the cut, 30 mm at 30% of a 200 mm field), whatever it does with the content.
+    """
+    from ..frames import Cube
     from ..io.nifti import read_nifti
 
     region = am.space.template.region
     per = []
     for c in progress(_cases(folder)[: plan.completion_cases], desc=f"{am.arm.name}: completion", leave=False):
         img, aff = read_nifti(c / "image.nii.gz", ndim=3, dtype=np.float32)
-        ref, _ = am.mesh(img, aff, "ct", name=str(c))
+        cube = Cube.for_image(img.shape, aff, am.size)
+        ref, _ = am.mesh(img, aff, "ct", name=str(c), cube=cube)
         row = []
         for f in plan.fractions:
             ci, ca = crop_top(img, aff, f)
-            m, _ = am.mesh(ci, ca, "ct", name=f"{c} cropped {100 * f:.1f}%")
+            m, _ = am.mesh(ci, ca, "ct", name=f"{c} cropped {100 * f:.1f}%", cube=cube)
             row.append(vertex_shift_mm(np.asarray(m.points), np.asarray(ref.points), region))
         per.append(row)
     names = list(per[0][0]) if per else []
     p2p = {s: [float(np.mean([r[i][s] for r in per])) for i in range(len(plan.fractions))] for s in names}
-    return {"fractions": list(plan.fractions), "p2p_mm": p2p, "n": len(per)}
+    return {"fractions": list(plan.fractions), "p2p_mm": p2p, "n": len(per), "cube": "the uncropped image's"}
 
 
 def _motion(am: ArmModel, folder: Path) -> dict:

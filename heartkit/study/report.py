@@ -34,14 +34,14 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import InputError
-from ..io.atomic import atomic_write_bytes, atomic_write_json
+from ..io.atomic import atomic_write_bytes, atomic_write_json, json_safe
 from .stats import KEYS, MODALITIES, case_ids, compare_arms, finite, summarise
 
 log = get_logger(__name__)
 
 __all__ = ["REF", "ALPHA", "TITLES", "CAVEAT", "LOSS_CLAIMS", "metrics_json", "report_md", "figures", "write_report",
            "finding_methods", "finding_handles", "finding_losses", "finding_quality", "finding_params",
-           "finding_completion", "finding_motion"]
+           "finding_completion", "finding_motion", "save_png"]
 
 #: the reference arm every other arm is tested against
 REF = "ours"
@@ -80,22 +80,8 @@ _STRUCT_COLORS = {"Myo": "tab:brown", "LA": "tab:orange", "LV": "tab:red", "RA":
 
 # --------------------------------------------------------------------------------------------- metrics.json
 def _clean(o):
-    """JSON-clean copy: NaN/inf -> None, numpy scalars and arrays -> Python, tuples -> lists, Paths -> str."""
-    if isinstance(o, dict):
-        return {str(k): _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _clean(o.tolist())
-    if isinstance(o, (bool, np.bool_)):
-        return bool(o)
-    if isinstance(o, (int, np.integer)):
-        return int(o)
-    if isinstance(o, (float, np.floating)):
-        return finite(o)
-    if isinstance(o, Path):
-        return str(o)
-    return o
+    """JSON-clean copy (:func:`heartkit.io.atomic.json_safe`)."""
+    return json_safe(o)
 
 
 def _groups(ev: dict) -> list[str]:
@@ -536,7 +522,8 @@ def finding_params(m: dict) -> list[str]:
     Rules: *size* holds when ours has fewer parameters in total than the vertex GCN; *test time*
     holds when ours is faster per volume than the vertex GCN and the UNet (mixed when than one);
     *training* (a proxy: the paper's 18 h vs 32 h to converge cannot be measured in a fixed budget)
-    holds when ours' best validation Dice within the budget is at least the vertex GCN's.
+    holds when ours' whole-heart test Dice reached within the budget (mean of CT and MR) is at least
+    the vertex GCN's.
     """
     if REF not in m["arms"]:
         return [f"The size findings {UNCHECKED}: arm {REF!r} was not run."]
@@ -559,12 +546,25 @@ def finding_params(m: dict) -> list[str]:
                            f"inference ours {x:.3f} s vs " + ", ".join(
                                f"{a} {A[a]['inference_seconds']:.3f} s" for a in comp) + " per volume", v))
     if g:
-        x, y = A[REF]["train"]["best_val_dice"], A[g]["train"]["best_val_dice"]
+        def test_wh(a):  # mean over the modalities of the whole-heart test Dice
+            v = [A[a][mod]["dice_s"]["WH"] for mod in _mods(m) if A[a][mod]["dice_s"]["WH"] is not None]
+            return float(np.mean(v)) if v else None
+
+        x, y = test_wh(REF), test_wh(g)
         v = UNCHECKED if x is None or y is None else HOLDS if x >= y else NOT_HOLD
         lines.append(_line("ours trains faster than MeshDeformNet (18 h vs 32 h to converge).",
-                           f"in the same budget ours ran {_int(A[REF]['train']['steps'])} steps to a best validation "
+                           f"in the same budget ours ran {_int(A[REF]['train']['steps'])} steps to a whole-heart test "
                            f"Dice of {_num(x, 1, 100)}, {g} {_int(A[g]['train']['steps'])} steps to {_num(y, 1, 100)} "
-                           "(proxy: best validation Dice within the budget)", v))
+                           "(proxy: accuracy reached within the budget, mean of CT and MR)", v))
+    same = [a for a in _order(m) if A[a]["method"] == "ours" and A[a]["train"]["steps"]]
+    if REF in same and len(same) > 1:
+        steps = {a: int(A[a]["train"]["steps"]) for a in same}
+        lo, hi = min(steps.values()), max(steps.values())
+        lines.append(_line("every network is trained to convergence (a day on a GPU each), so a difference is the "
+                           "design's, not the training's.",
+                           f"in one budget the arms of our network took {lo}-{hi} steps (ours {steps[REF]}), one seed "
+                           "each: Dice differences of about a point between them are within what the step counts "
+                           "and the seed alone can change", NO_CLAIM))
     return lines or [f"No baseline was run: the size findings {UNCHECKED}."]
 
 
@@ -693,8 +693,9 @@ def _section_accuracy(m: dict, group: str, first_col: str, row_label, finder, fi
         return L + ["not run", ""]
     arms = _in_group(m, group)
     L += [_STAR_NOTE, ""] + _accuracy_table(m, arms, first_col, row_label) + [""] + _findings(finder(m))
-    if fig_key and fig_key in figs:
-        L += [f"![{fig_key}]({figs[fig_key]})", ""]
+    for key in ((fig_key,) if isinstance(fig_key, str) else (fig_key or ())):
+        if key in figs:
+            L += [f"![{key}]({figs[key]})", ""]
     return L
 
 
@@ -825,8 +826,9 @@ def _plan_lines(m: dict) -> list[str]:
     text = "; ".join(bits)
     L = [text[:1].upper() + text[1:] + f"; {len(m['arms'])} arms.", ""]
     if m.get("command"):
-        L += [f"Made by `{m['command']}`" + (f" in {m['study_minutes']:.0f} min" if m.get("study_minutes") else "")
-              + ".", ""]
+        L += [f"Made by `{m['command']}`" + (f" (its last invocation took {m['study_minutes']:.0f} min; arms "
+                                             "already done in the run folder were not run again)"
+                                             if m.get("study_minutes") else "") + ".", ""]
     if plan:
         L += ["Plan: " + ", ".join(f"`{k}` = {json.dumps(v) if isinstance(v, (dict, list)) else v}"
                                    for k, v in plan.items()) + ".", ""]
@@ -849,7 +851,8 @@ def report_md(metrics: dict, figures: dict) -> str:
         e = m["arms"][a]
         L.append(f"| {a} | {e['label']} | {e['method']} | {', '.join(e['group'])} | {e['description']} |")
     L.append("")
-    L += _section_accuracy(m, "methods", "Method", lambda a: _label(m, a), finding_methods, figs, "dice_wh")
+    L += _section_accuracy(m, "methods", "Method", lambda a: _label(m, a), finding_methods, figs,
+                          ("dice_wh", "cases_ct", "cases_mr"))
     L += _section_accuracy(m, "handles", "B1/B2/B3", lambda a: _handles_label(m, a), finding_handles, figs, "handles")
     L += _section_accuracy(m, "losses", "Model", lambda a: _label(m, a), finding_losses, figs, None)
     L += _section_quality(m)
@@ -861,7 +864,7 @@ def report_md(metrics: dict, figures: dict) -> str:
 
 
 # --------------------------------------------------------------------------------------------- figures
-def _save(fig, path: Path) -> Path:
+def save_png(fig, path: Path) -> Path:
     """Render ``fig`` with the Agg canvas and write it as PNG atomically."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -888,7 +891,7 @@ def _fig_dice_wh(m: dict, path: Path) -> Path:
     ax.grid(axis="y", alpha=0.3)
     ax.legend(loc="lower right")
     ax.set_title("Whole-heart Dice per arm (mean ± sd over the test subjects)", fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def _fig_completion(m: dict, path: Path) -> Path:
@@ -911,7 +914,7 @@ def _fig_completion(m: dict, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("Shape completion: error against the share of the image cut away", fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def _fig_motion(m: dict, path: Path) -> Path:
@@ -939,7 +942,7 @@ def _fig_motion(m: dict, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"LV volume over the cycle, series {name}", fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def _fig_handles(m: dict, path: Path) -> Path:
@@ -961,7 +964,7 @@ def _fig_handles(m: dict, path: Path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     axes[0].set_ylabel("whole-heart Dice (%)")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def figures(metrics: dict, out_dir) -> dict:
@@ -993,13 +996,16 @@ def figures(metrics: dict, out_dir) -> dict:
     return figs
 
 
-def write_report(evals: dict, plan: dict, out_dir, command: str | None = None, minutes: float | None = None) -> Path:
+def write_report(evals: dict, plan: dict, out_dir, command: str | None = None, minutes: float | None = None,
+                 extra_figures: dict | None = None) -> Path:
     """Write ``metrics.json``, ``figures/*.png`` and ``report.md`` under ``out_dir`` (each file atomically).
 
     Args:
         evals, plan: as :func:`metrics_json`.
         command: the command line that made the study (recorded in both files).
         minutes: the study's wall-clock minutes in this invocation.
+        extra_figures: ``{name: Path}`` made elsewhere, under ``out_dir`` (``cases_ct``, ``cases_mr``:
+            :func:`heartkit.study.cases.case_figure`, shown with the methods table).
     Returns:
         the path of ``report.md``.
     """
@@ -1013,6 +1019,7 @@ def write_report(evals: dict, plan: dict, out_dir, command: str | None = None, m
     json.dumps(m, allow_nan=False)  # the promise: no NaN in metrics.json
     atomic_write_json(out / "metrics.json", m)
     figs = figures(m, out / "figures")
+    figs.update({k: Path(v) for k, v in (extra_figures or {}).items()})
     rel = {k: Path(p).relative_to(out).as_posix() for k, p in figs.items()}
     path = atomic_write_bytes(out / "report.md", report_md(m, rel).encode())
     log.info("study report: %s", path)

@@ -59,21 +59,6 @@ def arm_space(arm: Arm, out: Path):
     return sp, path
 
 
-def json_clean(o):
-    """``o`` with every NaN or infinite float replaced by None (strict JSON)."""
-    import math
-
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: json_clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [json_clean(v) for v in o]
-    if hasattr(o, "item") and callable(o.item):  # numpy scalars
-        return json_clean(o.item())
-    return o
-
-
 def _done(out: Path) -> dict:
     evals = {}
     for a in ARMS:
@@ -81,6 +66,30 @@ def _done(out: Path) -> dict:
         if f.exists():
             evals[a.name] = json.loads(f.read_text())
     return evals
+
+
+def case_figures(out: Path, plan: StudyPlan, cohorts: dict, evals: dict, redo: bool) -> dict:
+    """``figures/cases_ct.png`` and ``cases_mr.png`` (:func:`heartkit.study.cases.case_figure`) for the methods
+    arms done; made again when ``redo`` (an arm ran in this invocation) or missing. Returns ``{name: Path}``."""
+    from .cases import case_figure
+    from .evaluate import load_arm
+
+    by = {a.name: a for a in ARMS}
+    methods = [a.name for a in ARMS if "methods" in a.groups and a.name in evals]
+    if "ours" not in evals:
+        return {}
+    figs, models = {}, None
+    for mod in ("ct", "mr"):
+        path = out / "figures" / f"cases_{mod}.png"
+        if f"test_{mod}" not in cohorts:
+            continue
+        if redo or not path.exists():
+            if models is None:
+                models = {n: load_arm(by[n], plan, out / "arms" / n / "train", arm_space(by[n], out)[0]) for n in methods}
+            if case_figure(models, evals, cohorts[f"test_{mod}"], mod, path) is None:
+                continue
+        figs[f"cases_{mod}"] = path
+    return figs
 
 
 def run_study(out="runs/study", plan: StudyPlan | None = None, only=None, fresh: bool = False) -> dict:
@@ -94,7 +103,7 @@ def run_study(out="runs/study", plan: StudyPlan | None = None, only=None, fresh:
         fresh: delete ``out`` first.
     """
     from ..demo.stages import make_cohorts
-    from ..io.atomic import atomic_write_json
+    from ..io.atomic import atomic_write_json, json_safe
     from .evaluate import evaluate_arm, load_arm
     from .report import write_report
     from .train import train_arm
@@ -121,12 +130,14 @@ def run_study(out="runs/study", plan: StudyPlan | None = None, only=None, fresh:
         summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else \
             train_arm(arm, plan, cohorts, space, space_path, run_dir)
         ev = evaluate_arm(load_arm(arm, plan, run_dir, space), plan, cohorts, summary)
-        atomic_write_json(out / "arms" / arm.name / "eval.json", json_clean(ev))
+        atomic_write_json(out / "arms" / arm.name / "eval.json", json_safe(ev))
     evals = _done(out)
+    extra = case_figures(out, plan, cohorts, evals, redo=bool(todo))
     fast = plan.to_dict() == StudyPlan.fast(minutes_per_arm=plan.minutes_per_arm).to_dict()
     cmd = (("HEARTKIT_FAST=1 " if fast else "") + f"heartkit study --out {out} --minutes-per-arm {plan.minutes_per_arm:g}"
            + (f" --only {' '.join(a.name for a in arms)}" if only else ""))
-    write_report(evals, plan.to_dict(), out, command=cmd, minutes=(time.perf_counter() - t0) / 60.0)
+    write_report(evals, plan.to_dict(), out, command=cmd, minutes=(time.perf_counter() - t0) / 60.0,
+                 extra_figures=extra)
     metrics = json.loads((out / "metrics.json").read_text())
     log.warning("study: done in %.1f min; report %s", (time.perf_counter() - t0) / 60.0, out / "report.md")
     return metrics
