@@ -226,7 +226,7 @@ def test_finding_verdicts_follow_the_data(metrics):
     loss = R.finding_losses(metrics)
     assert len(loss) == 1 and "no_consistency" in loss[0] and _verdict(loss[0]) == "does not hold"
     assert [_verdict(x) for x in R.finding_quality(metrics)] == ["holds", "holds", "holds"]
-    assert [_verdict(x) for x in R.finding_params(metrics)] == ["holds", "holds", "holds"]
+    assert [_verdict(x) for x in R.finding_params(metrics)] == ["holds", "holds", "holds", "no paper claim"]
     assert [_verdict(x) for x in R.finding_completion(metrics)] == ["holds", "holds"]
     assert [_verdict(x) for x in R.finding_motion(metrics)] == ["holds", "holds"]
 
