@@ -18,7 +18,7 @@ from .decoder import SegmentationDecoder
 from .encoder import Encoder
 from .fourier import FourierFeatures
 
-__all__ = ["n_params", "build_trunk", "check_image"]
+__all__ = ["n_params", "build_trunk", "check_image", "encode"]
 
 
 def n_params(m: nn.Module | None) -> int:
@@ -63,3 +63,26 @@ def check_image(image, in_channels: int, device: torch.device) -> None:
                          f"got {tuple(image.shape)}")
     if image.device != device:
         raise InputError(f"image: on {image.device}, the model is on {device} (use model.device)")
+
+
+def encode(model, image, with_seg, timer):
+    """The shared first half of a forward pass: ``(encoder feature volumes, segmentation logits or None)``.
+
+    Args:
+        model: a network built by :func:`build_trunk` (``encoder``, ``decoder``, ``config``, ``device``).
+        image: ``[B, C, N, N, N]`` float32 (checked by :func:`check_image`).
+        with_seg: run the segmentation head; None = in training mode when the model has one.
+        timer: a :class:`~heartkit.nn.timing.SectionTimer` (sections "encoder", "decoder").
+    """
+    check_image(image, model.config.in_channels, model.device)
+    if with_seg is None:
+        with_seg = model.training and model.decoder is not None
+    if with_seg and model.decoder is None:
+        raise InputError("with_seg: this model was built without a segmentation head (config.seg_head=False)")
+    with timer("encoder"):
+        feats = model.encoder(image)
+    seg = None
+    if with_seg:
+        with timer("decoder"):
+            seg = model.decoder(feats)
+    return feats, seg

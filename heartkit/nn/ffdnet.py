@@ -27,7 +27,7 @@ from torch import nn
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
-from ._trunk import build_trunk, check_image, n_params
+from ._trunk import build_trunk, encode, n_params
 from .config import ModelConfig
 from .device import default_device
 from .graph import csr as _csr
@@ -171,17 +171,7 @@ class FFDNet(nn.Module):
             under both keys, so :func:`heartkit.losses.total_loss` applies unchanged and its
             S-V consistency term is 0) and the controls ``P``, all float32 in the grid frame.
         """
-        check_image(image, self.config.in_channels, self.device)
-        if with_seg is None:
-            with_seg = self.training and self.decoder is not None
-        if with_seg and self.decoder is None:
-            raise InputError("with_seg: this model was built without a segmentation head (config.seg_head=False)")
-        with timer("encoder"):
-            feats = self.encoder(image)
-        seg = None
-        if with_seg:
-            with timer("decoder"):
-                seg = self.decoder(feats)
+        feats, seg = encode(self, image, with_seg, timer)
         B = image.shape[0]
         P = self.control_points.expand(B, -1, -1)
         with timer("gcn"):

@@ -15,7 +15,7 @@ from torch import nn
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
-from ._trunk import build_trunk, check_image
+from ._trunk import build_trunk, check_image, encode
 from ._trunk import n_params as _n_params
 from .config import ModelConfig
 from .device import default_device
@@ -187,17 +187,7 @@ class HeartDeformNet(nn.Module):
             "seg": [logits [B, 1, N, N, N], [B, 1, N/2, ...], [B, 1, N/4, ...]] or None}``;
             S and V in the grid frame, float32.
         """
-        self._check_image(image)
-        if with_seg is None:
-            with_seg = self.training and self.decoder is not None
-        if with_seg and self.decoder is None:
-            raise InputError("with_seg: this model was built without a segmentation head (config.seg_head=False)")
-        with timer("encoder"):
-            feats = self.encoder(image)
-        seg = None
-        if with_seg:
-            with timer("decoder"):
-                seg = self.decoder(feats)
+        feats, seg = encode(self, image, with_seg, timer)
         B = image.shape[0]
         S = self.template_vertices.expand(B, -1, -1)
         with timer("gcn"):
