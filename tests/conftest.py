@@ -21,3 +21,14 @@ def shared_templates() -> Path:
     if not (SHARED / "wh_template.vtp").exists():
         pytest.skip(f"reference data not found at {SHARED} (it lives beside the checkout, in ../shared)")
     return SHARED
+
+
+@pytest.fixture()
+def one_thread():
+    """Run the test on one core (also avoids oversubscribing a shared CI machine)."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)

@@ -25,14 +25,6 @@ N = 32
 SMALL = dict(input_size=N, encoder_widths=(4, 8, 16, 16, 16), decoder_widths=(16, 8, 4, 4))
 
 
-@pytest.fixture()
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 def _balls(spec, n=N):
     """``[n, n, n]`` uint8 labels: balls ``(ci, cj, ck, radius, label)`` in voxels about the centre."""
     g = np.arange(n) - (n - 1) / 2

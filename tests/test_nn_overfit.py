@@ -25,15 +25,6 @@ CHECK_EVERY = 25
 TARGET_DICE = 0.85
 
 
-@pytest.fixture()
-def one_thread():
-    """Run on one core (as the issue asks; also avoids oversubscribing a shared CI machine)."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 @pytest.mark.slow
 def test_full_model_overfits_one_phantom(one_thread):
     from heartkit.data import normalize_intensity, points_to_grid, sample_volume

@@ -18,12 +18,18 @@ from .decoder import SegmentationDecoder
 from .encoder import Encoder
 from .fourier import FourierFeatures
 
-__all__ = ["n_params", "build_trunk", "check_image", "encode"]
+__all__ = ["n_params", "part_counts", "build_trunk", "check_image", "encode"]
 
 
 def n_params(m: nn.Module | None) -> int:
     """Number of parameters of ``m`` (0 for None)."""
     return 0 if m is None else sum(p.numel() for p in m.parameters())
+
+
+def part_counts(model) -> dict:
+    """Parameter counts of a trunk-built network: ``{"total", "encoder", "decoder", "gcn"}``."""
+    return {"total": n_params(model), "encoder": n_params(model.encoder), "decoder": n_params(model.decoder),
+            "gcn": n_params(model.blocks)}
 
 
 def build_trunk(c: ModelConfig):

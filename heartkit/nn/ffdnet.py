@@ -27,7 +27,7 @@ from torch import nn
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
-from ._trunk import build_trunk, encode, n_params
+from ._trunk import build_trunk, encode, part_counts
 from .config import ModelConfig
 from .device import default_device
 from .graph import csr as _csr
@@ -134,10 +134,7 @@ class FFDNet(nn.Module):
     def describe(self) -> dict:
         """Parameter counts ``{"total", "encoder", "decoder", "gcn"}``, the mesh size and the control count."""
         return {
-            "total": n_params(self),
-            "encoder": n_params(self.encoder),
-            "decoder": n_params(self.decoder),
-            "gcn": n_params(self.blocks),
+            **part_counts(self),
             "vertices": int(self.template_vertices.shape[0]),
             "handle_counts": list(self.handle_counts),
             "controls": self.n_controls,

@@ -15,8 +15,7 @@ from torch import nn
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
-from ._trunk import build_trunk, check_image, encode
-from ._trunk import n_params as _n_params
+from ._trunk import build_trunk, check_image, encode, part_counts
 from .config import ModelConfig
 from .device import default_device
 from .graph import csr as _csr
@@ -151,10 +150,7 @@ class HeartDeformNet(nn.Module):
     def describe(self) -> dict:
         """Parameter counts ``{"total", "encoder", "decoder", "gcn"}`` and the mesh size."""
         return {
-            "total": _n_params(self),
-            "encoder": _n_params(self.encoder),
-            "decoder": _n_params(self.decoder),
-            "gcn": _n_params(self.blocks),
+            **part_counts(self),
             "vertices": int(self.template_vertices.shape[0]),
             "handle_counts": list(self.handle_counts),
         }

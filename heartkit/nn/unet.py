@@ -25,6 +25,7 @@ from torch import nn
 
 from .._log import get_logger
 from ..errors import InputError
+from ._trunk import n_params
 from .config import ModelConfig
 from .decoder import SegmentationDecoder
 from .device import default_device
@@ -33,10 +34,6 @@ from .encoder import Encoder
 __all__ = ["ResidualUNet", "unet_model_fn"]
 
 log = get_logger(__name__)
-
-
-def _n_params(m: nn.Module) -> int:
-    return sum(p.numel() for p in m.parameters())
 
 
 class ResidualUNet(nn.Module):
@@ -78,8 +75,8 @@ class ResidualUNet(nn.Module):
 
     def describe(self) -> dict:
         """Parameter counts ``{"encoder", "decoder", "gcn": 0, "total"}`` (``total = encoder + decoder``)."""
-        return {"encoder": _n_params(self.encoder), "decoder": _n_params(self.decoder), "gcn": 0,
-                "total": _n_params(self)}
+        return {"encoder": n_params(self.encoder), "decoder": n_params(self.decoder), "gcn": 0,
+                "total": n_params(self)}
 
     def _check_image(self, image):
         c = self.config.in_channels
