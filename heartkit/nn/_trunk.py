@@ -18,7 +18,7 @@ from .decoder import SegmentationDecoder
 from .encoder import Encoder
 from .fourier import FourierFeatures
 
-__all__ = ["n_params", "part_counts", "build_trunk", "check_image", "encode"]
+__all__ = ["n_params", "part_counts", "graph_operator", "build_trunk", "check_image", "encode"]
 
 
 def n_params(m: nn.Module | None) -> int:
@@ -30,6 +30,13 @@ def part_counts(model) -> dict:
     """Parameter counts of a trunk-built network: ``{"total", "encoder", "decoder", "gcn"}``."""
     return {"total": n_params(model), "encoder": n_params(model.encoder), "decoder": n_params(model.decoder),
             "gcn": n_params(model.blocks)}
+
+
+def graph_operator(model, n: int) -> torch.Tensor:
+    """The network's Chebyshev operator ``L~`` (sparse CSR ``[n, n]`` float32) from its ``Lt_crow/col/val`` buffers."""
+    from .graph import csr
+
+    return csr(model.Lt_crow, model.Lt_col, model.Lt_val, (n, n))
 
 
 def build_trunk(c: ModelConfig):

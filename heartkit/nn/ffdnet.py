@@ -27,10 +27,9 @@ from torch import nn
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
-from ._trunk import build_trunk, encode, part_counts
+from ._trunk import build_trunk, graph_operator, encode, part_counts
 from .config import ModelConfig
 from .device import default_device
-from .graph import csr as _csr
 from .graph import lattice_edges, scaled_laplacian_from_edges
 from .timing import null_timer
 
@@ -120,8 +119,7 @@ class FFDNet(nn.Module):
     @property
     def Lt(self) -> torch.Tensor:
         """The lattice graph's ``L~ = 2 L / lambda_max - I``: sparse CSR ``[c, c]`` float32."""
-        c = self.control_points.shape[0]
-        return _csr(self.Lt_crow, self.Lt_col, self.Lt_val, (c, c))
+        return graph_operator(self, self.control_points.shape[0])
 
     @property
     def device(self) -> torch.device:

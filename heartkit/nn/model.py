@@ -15,10 +15,9 @@ from torch import nn
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
-from ._trunk import build_trunk, check_image, encode, part_counts
+from ._trunk import build_trunk, graph_operator, check_image, encode, part_counts
 from .config import ModelConfig
 from .device import default_device
-from .graph import csr as _csr
 from .graph import scaled_laplacian
 from .timing import null_timer
 
@@ -132,8 +131,7 @@ class HeartDeformNet(nn.Module):
     @property
     def Lt(self) -> torch.Tensor:
         """The template graph's ``L~ = 2 L / lambda_max - I``: sparse CSR ``[n, n]`` float32."""
-        n = self.template_vertices.shape[0]
-        return _csr(self.Lt_crow, self.Lt_col, self.Lt_val, (n, n))
+        return graph_operator(self, self.template_vertices.shape[0])
 
     @property
     def device(self) -> torch.device:
