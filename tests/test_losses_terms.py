@@ -197,3 +197,26 @@ def test_total_loss_rejects_bad_batches():
         total_loss(out, {**batch, "gt_region": [torch.full((len(t.faces),), 9)]}, topo)
     with pytest.raises(InputError, match="occupancy"):
         total_loss({**out, "seg": [torch.zeros(1, 1, 8, 8, 8)]}, batch, topo)
+
+
+def test_total_loss_eight_class_head_uses_the_labels():
+    """An 8-channel head is scored on ``batch["labels"]``: perfect logits add ~nothing, a wrong head a lot."""
+    from heartkit.errors import InputError
+    from heartkit.losses.multiclass import multiclass_loss
+
+    t = toy_template()
+    topo = MeshTopology.from_template(t)
+    _, batch, out = _perfect(t)
+    base, _ = total_loss(out, batch, topo)
+    labels = torch.zeros(1, 16, 16, 16, dtype=torch.uint8)
+    labels[0, 4:12, 4:12, 4:8] = 3
+    labels[0, 4:12, 4:12, 8:12] = 6
+    onehot = torch.nn.functional.one_hot(labels.long(), 8).permute(0, 4, 1, 2, 3).float()
+    good, bad = [(onehot * 2 - 1) * 20], [(1 - onehot * 2) * 20]
+    lg, tg = total_loss({**out, "seg": good}, {**batch, "labels": labels}, topo)
+    lb, tb = total_loss({**out, "seg": bad}, {**batch, "labels": labels}, topo)
+    assert tg["seg/dice"] > 0.99 and "seg/ce" in tg and "seg/bce" not in tg
+    assert float(lg) - float(base) < 0.5 < 100.0 < float(lb) - float(base)
+    assert tb["seg"] == pytest.approx(float(multiclass_loss(bad, labels)[0]), rel=1e-5)
+    with pytest.raises(InputError, match="labels"):
+        total_loss({**out, "seg": good}, batch, topo)

@@ -47,6 +47,23 @@ def test_config_json_round_trip_and_validation():
         ModelConfig(input_size=40)
     with pytest.raises(InputError, match="block_levels"):
         ModelConfig(block_levels=((3, 4), (2, 3)))
+    with pytest.raises(InputError, match="seg_classes"):
+        ModelConfig(seg_classes=3)
+
+
+def test_eight_class_head_gives_class_logits(space):
+    """``seg_classes=8``: the head returns ``[B, 8, s, s, s]`` logits per level; the mesh outputs keep their shapes."""
+    torch.manual_seed(0)
+    m1 = HeartDeformNet(ModelConfig(input_size=32, handle_counts=COUNTS), space, device="cpu")
+    torch.manual_seed(0)
+    m8 = HeartDeformNet(ModelConfig(input_size=32, handle_counts=COUNTS, seg_classes=8), space, device="cpu")
+    x = torch.randn(1, 1, 32, 32, 32)
+    m1.eval(), m8.eval()
+    with torch.no_grad():
+        o1, o8 = m1(x, with_seg=True), m8(x, with_seg=True)
+    assert [tuple(z.shape) for z in o8["seg"]] == [(1, 8, 32, 32, 32), (1, 8, 16, 16, 16), (1, 8, 8, 8, 8)]
+    assert [z.shape[1] for z in o1["seg"]] == [1, 1, 1]
+    assert o1["blocks"][-1]["S"].shape == o8["blocks"][-1]["S"].shape
 
 
 def test_parameter_counts_default_and_original(space):

@@ -96,3 +96,19 @@ def test_vertex_shift_of_a_translation():
     d = vertex_shift_mm(V + [3.0, 4.0, 0.0], V, region)
     assert d["Myo"] == pytest.approx(5.0) and d["LV"] == pytest.approx(5.0) and d["WH"] == pytest.approx(5.0)
     assert "LA" not in d
+
+
+def test_study_ours_is_the_paper_recipe_where_the_demo_differs(tmp_path):
+    """The demo trains without the bounding-box mask; the study's ``ours`` keeps it (its ``no_bbox_mask`` arm drops it)."""
+    from heartkit.demo.plan import DemoPlan
+    from heartkit.demo.stages import training_config
+    from heartkit.study.train import arm_config
+
+    cohorts = {"train_ct": tmp_path / "train_ct", "val_ct": tmp_path / "val_ct"}
+    demo = training_config(DemoPlan.default(), cohorts, tmp_path / "space.npz", 15.0)
+    assert demo["loss"]["bbox_mask"] is False and demo["loss"]["consistency"] == 5.0 and demo["train"]["val_every"] == 3
+    arms = {a.name: a for a in ARMS}
+    ours = arm_config(arms["ours"], StudyPlan.default(), cohorts, tmp_path / "space.npz")
+    nob = arm_config(arms["no_bbox_mask"], StudyPlan.default(), cohorts, tmp_path / "space.npz")
+    assert ours["loss"]["bbox_mask"] is True and nob["loss"]["bbox_mask"] is False
+    assert ours["loss"]["consistency"] == 0.5 and ours["train"]["val_every"] == 1 and ours["model"]["seg_classes"] == 1

@@ -116,3 +116,18 @@ def test_best_checkpoint_follows_val_dice(setup, tmp_path):
     dice = [float(r["val_dice_wh"]) for r in rows]
     assert s["best_value"] == pytest.approx(max(dice))
     assert s["best_epoch"] == 1 + dice.index(max(dice))
+
+
+def test_val_every_validates_every_nth_epoch_and_the_last(setup, tmp_path):
+    """val_every 2 over 5 epochs validates after epochs 2, 4 and 5; best.pt is chosen among those only."""
+    tr, va, sp = setup
+    cfg = T.tiny_config(tr, va, sp, epochs=5, monitor="val_dice")
+    cfg["train"]["val_every"] = 2
+    s = train(cfg, tmp_path / "r")
+    rows = list(csv.DictReader(open(tmp_path / "r" / "log.csv")))
+    validated = [int(r["epoch"]) for r in rows if r["val_dice_wh"] != ""]
+    assert validated == [2, 4, 5] and len(rows) == 5
+    dice = {int(r["epoch"]): float(r["val_dice_wh"]) for r in rows if r["val_dice_wh"] != ""}
+    assert s["best_epoch"] in dice and s["best_value"] == pytest.approx(max(dice.values()))
+    with pytest.raises(Exception, match="val_every"):
+        resolve_config({**cfg, "train": {**cfg["train"], "val_every": 0}})

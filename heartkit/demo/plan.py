@@ -19,7 +19,8 @@ class DemoPlan:
     ``min_lr`` over ``train_minutes`` after ``warmup_steps``, and lighter regularisation
     (``dropout``, ``elastic_prob``, ``crop_prob``) because a 15-minute run under-fits:
     its training loss stays above its validation loss. Measured effects are in
-    pretrained/README.md.
+    pretrained/README.md; the two loss and validation settings chosen on the validation
+    split are in :func:`heartkit.demo.stages.training_config`.
     """
 
     size: int = 64

@@ -60,8 +60,17 @@ def demo_space(out: Path):
 def training_config(plan: DemoPlan, cohorts: dict, space_path: Path, minutes: float) -> dict:
     """The demo's training overrides (onto ``heartkit/training/default.yaml``): its cohorts, budget and schedule.
 
-    The study (:mod:`heartkit.study`) starts every arm from this same dict, so its ``ours`` arm is trained
-    as ``make demo`` trains, with its own budget (and selected on the validation loss).
+    Three settings differ from the defaults because they were chosen on the demo's validation split
+    (``benchmarks/select_on_val.py``, pretrained/README.md "Data and model selection"):
+    ``loss.bbox_mask: false`` (the phantoms' ground-truth surfaces are never clipped, so the mask only
+    hides predicted faces that stray out of the heart's box), ``loss.consistency: 5`` (S held closer
+    to the smooth V: fewer self-intersecting faces of S) and ``train.val_every: 3`` (whole-heart
+    Dice of the validation cases costs about a quarter of an epoch; the cosine schedule's last epoch,
+    always validated, is the best one in practice).
+
+    The study (:mod:`heartkit.study`) starts every arm from this same dict, with the paper's loss
+    mask put back (:func:`heartkit.study.train.arm_config`), its own budget, and selection on the
+    validation loss.
     """
     return {
         "data": {
@@ -72,10 +81,10 @@ def training_config(plan: DemoPlan, cohorts: dict, space_path: Path, minutes: fl
         },
         "space": str(space_path),
         "train": {"epochs": plan.max_epochs, "max_minutes": minutes, "early_stopping": None, "monitor": "val_dice",
-                  "seed": 0, "deterministic": False, "batch_size": plan.batch_size},
+                  "seed": 0, "deterministic": False, "batch_size": plan.batch_size, "val_every": 3},
         "model": {"dropout": plan.dropout},
         "augment": {"elastic_prob": plan.elastic_prob, "crop_prob": plan.crop_prob},
-        "loss": {"cap_weight": 2.0},
+        "loss": {"cap_weight": 2.0, "bbox_mask": False, "consistency": 5.0},
         "optim": {"lr": plan.lr},
         "scheduler": {"kind": "cosine", "warmup_steps": plan.warmup_steps},
     }

@@ -10,6 +10,10 @@ against GT points of region ``r``)::
 
     total = sum_k w_k mesh_k + w_seg seg                      (w = 1, 1, 2; w_seg = 100)
 
+``seg`` is the occupancy loss of a 1-channel head (the paper's), or the 8-class loss of
+:mod:`heartkit.losses.multiclass` on ``batch["labels"]`` when the head has 8 channels
+(``ModelConfig.seg_classes``).
+
 The method: docs/method.md §5.9.
 """
 
@@ -30,6 +34,7 @@ from .faces import face_centroids, face_normals
 from .nearest import NearestIndex
 from .normal import normal_loss
 from .point import match_faces, point_loss
+from .multiclass import multiclass_loss
 from .segmentation import segmentation_loss
 from .topology import MeshTopology
 
@@ -182,7 +187,7 @@ def total_loss(out: dict, batch: dict, topology: MeshTopology, cfg: LossConfig |
         cfg: :class:`LossConfig` (default weights when None).
     Returns:
         ``(loss, terms)``: a scalar tensor and ``{name: float}`` with ``total``, ``seg``,
-        ``seg/bce``, ``seg/dice`` and per block ``b{k}/mesh``, ``b{k}/point_V``,
+        ``seg/bce`` (``seg/ce`` for a multi-class head), ``seg/dice`` and per block ``b{k}/mesh``, ``b{k}/point_V``,
         ``b{k}/point_S``, ``b{k}/normal_V``, ``b{k}/normal_S``, ``b{k}/coplanar``,
         ``b{k}/orthogonal``, ``b{k}/consistency``.
     """
@@ -217,14 +222,21 @@ def total_loss(out: dict, batch: dict, topology: MeshTopology, cfg: LossConfig |
             terms[f"b{k}/{name}"] = v
     seg = out.get("seg")
     if seg is not None and cfg.seg_weight:
-        if "occupancy" not in batch:
-            raise InputError("batch: needs 'occupancy' [B, 1, N, N, N] for the segmentation loss")
-        occ = torch.as_tensor(batch["occupancy"], dtype=torch.float32, device=dev)
-        l_seg, info = segmentation_loss(seg, occ, cfg.seg_level_weights)
+        n_classes = int(seg[0].shape[1])
+        if n_classes == 1:
+            if "occupancy" not in batch:
+                raise InputError("batch: needs 'occupancy' [B, 1, N, N, N] for the segmentation loss")
+            occ = torch.as_tensor(batch["occupancy"], dtype=torch.float32, device=dev)
+            l_seg, info = segmentation_loss(seg, occ, cfg.seg_level_weights)
+        else:
+            if batch.get("labels") is None:
+                raise InputError(f"batch: needs 'labels' [B, N, N, N] for the {n_classes}-class segmentation loss")
+            labels = torch.as_tensor(batch["labels"], device=dev)
+            l_seg, info = multiclass_loss(seg, labels, cfg.seg_level_weights, n_classes)
         loss = loss + cfg.seg_weight * l_seg
         terms["seg"] = float(l_seg.detach())
-        terms["seg/bce"] = info["bce"]
-        terms["seg/dice"] = info["dice"]
+        for name, v in info.items():
+            terms[f"seg/{name}"] = v
     terms["total"] = float(loss.detach())
     if not torch.isfinite(loss):
         raise InputError(f"loss: not finite ({terms})")

@@ -47,12 +47,14 @@ def build_trunk(c: ModelConfig):
 
     Returns:
         an :class:`~heartkit.nn.encoder.Encoder`; a
-        :class:`~heartkit.nn.decoder.SegmentationDecoder` when ``c.seg_head`` (else None); the
+        :class:`~heartkit.nn.decoder.SegmentationDecoder` of ``c.seg_classes`` logits when ``c.seg_head``
+        (else None); the
         :class:`~heartkit.nn.fourier.FourierFeatures` of the vertex (or control) rest positions;
         an ``nn.ModuleList`` of ``c.n_blocks`` :class:`~heartkit.nn.block.DeformationBlock`.
     """
     encoder = Encoder(c.in_channels, c.encoder_widths, c.dropout)
-    decoder = SegmentationDecoder(c.encoder_widths, c.decoder_widths, c.deep_supervision) if c.seg_head else None
+    decoder = (SegmentationDecoder(c.encoder_widths, c.decoder_widths, c.deep_supervision, out_channels=c.seg_classes)
+               if c.seg_head else None)
     fourier = FourierFeatures(c.fourier_features, c.fourier_sigma, c.fourier_seed)
     blocks = []
     vc = fourier.out_features

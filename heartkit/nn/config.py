@@ -41,6 +41,9 @@ class ModelConfig:
         encoder_widths: channels of the 5 encoder levels (strides 1/2/2/2/2).
         dropout: channel (spatial) dropout inside every context module.
         seg_head: build the U-Net segmentation decoder (training only; skippable at inference).
+        seg_classes: logit channels of that head: 1 = binary heart occupancy (the paper's head,
+            BCE + soft Dice), 8 = background and the 7 structures (cross-entropy + mean soft Dice
+            of the structures, :mod:`heartkit.losses.multiclass`; docs/method.md §5.8).
         decoder_widths: channels of the 4 decoder blocks (coarse to fine).
         deep_supervision: also return the 1/2 and 1/4 resolution logits.
         fourier_features: number of random frequencies ``m`` (embedding has ``2 m`` channels).
@@ -61,6 +64,7 @@ class ModelConfig:
     encoder_widths: tuple = (8, 16, 32, 64, 128)
     dropout: float = 0.3
     seg_head: bool = True
+    seg_classes: int = 1
     decoder_widths: tuple = (32, 16, 8, 4)
     deep_supervision: bool = True
     fourier_features: int = 192
@@ -84,6 +88,8 @@ class ModelConfig:
             raise InputError(f"encoder_widths: expected 5 positive widths, got {self.encoder_widths}")
         if len(self.decoder_widths) != 4 or min(self.decoder_widths) < 1:
             raise InputError(f"decoder_widths: expected 4 positive widths, got {self.decoder_widths}")
+        if self.seg_classes not in (1, 8):
+            raise InputError(f"seg_classes: expected 1 (heart occupancy) or 8 (the structures), got {self.seg_classes}")
         if not 0.0 <= self.dropout < 1.0:
             raise InputError(f"dropout: must be in [0, 1), got {self.dropout}")
         if nb < 1:

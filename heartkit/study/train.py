@@ -24,6 +24,11 @@ def arm_config(arm: Arm, plan: StudyPlan, cohorts: dict, space_path: Path) -> di
 
     used = cohorts if arm.crop_data else {k: v for k, v in cohorts.items() if k != "train_crop"}
     cfg = training_config(plan, used, space_path, plan.minutes_per_arm)
+    # the study measures the paper's method: its ``ours`` keeps the paper's bounding-box mask and S-V
+    # consistency weight where the demo's recipe changed them (the ``no_bbox_mask`` and
+    # ``no_consistency`` arms are changes from these)
+    cfg["loss"].update(bbox_mask=True, consistency=0.5)
+    cfg["train"]["val_every"] = 1
     cfg["model"]["handle_counts"] = list(arm.handles or (75, 75, 600))
     for section, key, value in arm.overrides:
         cfg.setdefault(section, {})[key] = value

@@ -133,7 +133,7 @@ def resolve_config(cfg) -> dict:
     cfg["model"] = ModelConfig.from_dict(m).to_dict()
     cfg["loss"] = _resolve_loss(cfg["loss"])
     AugmentConfig.from_dict(cfg["augment"])
-    for k in ("epochs", "batch_size", "num_threads"):
+    for k in ("epochs", "batch_size", "num_threads", "val_every"):
         if not isinstance(t[k], int) or t[k] < 1:
             raise InputError(f"train.{k}: expected a positive integer, got {t[k]!r}")
     for k in ("early_stopping", "max_steps"):

@@ -40,6 +40,7 @@ model:                        # heartkit.nn.ModelConfig fields (input_size comes
   encoder_widths: [8, 16, 32, 64, 128]
   dropout: 0.3
   seg_head: true
+  seg_classes: 1              # 1: heart occupancy (the paper's head); 8: background + the 7 structures
   decoder_widths: [32, 16, 8, 4]
   deep_supervision: true
   fourier_features: 192
@@ -99,6 +100,8 @@ train:
   deterministic: true         # torch.use_deterministic_algorithms (bitwise-reproducible resume on CPU)
   checkpoint_every: 0         # also checkpoint every N optimiser steps (0 = at epoch ends only)
   val_dice: true              # whole-heart Dice of the last block's S on the validation cases
+  val_every: 1                # validate after every N-th epoch (and always after the last); the monitor,
+                              # the plateau schedule and early stopping count validated epochs only
   max_steps: null             # stop after this many optimiser steps in all (smoke tests); null = no limit
   max_minutes: null           # wall-clock budget of the training loop (checked after each step); null = none
   find_unused_parameters: true  # DistributedDataParallel option (deep-supervision heads may go unused)

@@ -28,10 +28,20 @@ def _plain(x):
 
 
 def config_diff(theirs: dict | None, ours: dict | None) -> dict:
-    """``{key: (theirs, ours)}`` for every model-config key whose values differ (lists == tuples)."""
+    """``{key: (theirs, ours)}`` for every model-config key whose values differ (lists == tuples).
+
+    A key one side lacks (a checkpoint written before the field existed) counts as that field's
+    :class:`~heartkit.nn.config.ModelConfig` default.
+    """
+    from dataclasses import fields
+
+    from ..nn.config import ModelConfig
+
     if not isinstance(theirs, dict) or not isinstance(ours, dict):
         return {}
-    a, b = _plain(theirs), _plain(ours)
+    defaults = _plain({f.name: f.default for f in fields(ModelConfig)})
+    a = {**{k: v for k, v in defaults.items() if k not in theirs}, **_plain(theirs)}
+    b = {**{k: v for k, v in defaults.items() if k not in ours}, **_plain(ours)}
     return {k: (a.get(k), b.get(k)) for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
 
 

@@ -50,18 +50,19 @@ def plot_losses(history: list[dict], out: Path) -> None:
     fig = Figure(figsize=(6.4, 4.0), dpi=100)
     ax = fig.add_subplot(1, 1, 1)
     for key, style in (("train_loss", "-o"), ("val_loss", "-s")):
-        ys = [r.get(key, float("nan")) for r in history]
-        if any(np.isfinite(ys)):
-            ax.plot(ep, ys, style, ms=3, label=key.replace("_", " "))
+        xy = [(e, r[key]) for e, r in zip(ep, history) if r.get(key) is not None and np.isfinite(r[key])]
+        if xy:  # validated epochs only (train.val_every)
+            ax.plot(*zip(*xy), style, ms=3, label=key.replace("_", " "))
     ax.set_xlabel("epoch")
     ax.set_ylabel("loss")
     if all(np.isfinite(r.get("train_loss", np.nan)) and r.get("train_loss", 0) > 0 for r in history):
         ax.set_yscale("log")
     ax.grid(alpha=0.3)
-    dice = [r.get("val_dice_wh", float("nan")) for r in history]
-    if any(np.isfinite(dice)):
+    dice = [(e, r["val_dice_wh"]) for e, r in zip(ep, history)
+            if r.get("val_dice_wh") is not None and np.isfinite(r["val_dice_wh"])]
+    if dice:
         ax2 = ax.twinx()
-        ax2.plot(ep, dice, "-^", color="tab:green", ms=3, label="val Dice WH (S)")
+        ax2.plot(*zip(*dice), "-^", color="tab:green", ms=3, label="val Dice WH (S)")
         ax2.set_ylabel("whole-heart Dice")
         ax2.set_ylim(0, 1)
         ax2.legend(loc="center right")

@@ -184,10 +184,18 @@ class TrainingRun:
         tot = ddp.all_reduce_sums([st.sums[k] for k in keys] + [st.n, st.step_time, st.data_time], self.info)
         n = max(tot[len(keys)], 1.0)
         train = {f"train_{k}": v / n for k, v in zip(keys, tot[: len(keys)])}
-        val = self.validate()
+        val = self.validate() if self._validate_now() else {}
         return {"epoch": st.epoch + 1, "step": st.step, "lr": float(self.opt.param_groups[0]["lr"]),
                 "seconds": round(st.elapsed, 3), "step_seconds": tot[len(keys) + 1] / n,
                 "data_seconds": tot[len(keys) + 2] / n, **train, **val}
+
+    def _validate_now(self) -> bool:
+        """Validate after this epoch: every ``train.val_every``-th epoch, and always after the last one."""
+        st, t = self.state, self.t
+        every = int(t.get("val_every") or 1)
+        last = (st.epoch + 1 >= int(t["epochs"]) or (t["max_steps"] and st.step >= int(t["max_steps"]))
+                or self._out_of_time())
+        return every <= 1 or (st.epoch + 1) % every == 0 or bool(last)
 
     def _should_stop(self) -> bool:
         st, t = self.state, self.t
@@ -208,9 +216,11 @@ class TrainingRun:
         """Log row, schedule, best value, stopping, checkpoints and run log; True when training should stop."""
         st = self.state
         row = self._epoch_row()
-        value = self.monitor.value(row)
-        self.sched.epoch_end(value)
-        better = self.monitor.update(value, st)
+        better = False
+        if self.monitor.key in row or not self.monitor.key.startswith("val_"):  # skipped validation: no verdict
+            value = self.monitor.value(row)
+            self.sched.epoch_end(value)
+            better = self.monitor.update(value, st)
         st.next_epoch(row)
         st.finished = self._should_stop()
         self.save(LAST)

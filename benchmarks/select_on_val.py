@@ -1,0 +1,99 @@
+"""Model selection on the demo's validation split: train the demo's recipe with overrides, report validation numbers.
+
+This is how the demo's training settings are chosen (issue 9's honest-selection rule): every
+candidate trains on the demo's training cohorts for the same wall-clock budget and is scored on
+the *validation* cohorts only (8 CT, 4 MR and two 4-phase series; seeds 4000-4801 above the
+demo's seed). The test split is never read here.
+
+Reported, into ``OUT/selection.json`` and the log:
+
+* ``val_dice_wh``: the best epoch's whole-heart Dice of the last block's S (the checkpoint the
+  demo keeps), and ``steps``: optimiser steps taken in the budget;
+* ``lv_volume_rel_error`` and ``ef_abs_error_pts`` over the two validation series (mean over
+  phases / series), and ``self_intersect_pct`` of those predictions, from ``best.pt``.
+
+    .venv/bin/python benchmarks/select_on_val.py --out runs/select/base --minutes 6 \\
+        [--set loss.bbox_mask=false --set loss.cap_weight=0.5 ...]
+
+The cohorts are generated (or reused) under ``--data`` (default ``runs/demo/data``, the folder
+``make demo`` writes), so a candidate sees exactly ``make demo``'s subjects.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _val_motion(checkpoint: Path, space, series_root: Path) -> dict:
+    from heartkit.metrics.intersection import self_intersection_pct
+    from heartkit.metrics.motion import ejection_fraction, mesh_volumes_ml, truth_volumes_ml
+    from heartkit.metrics.surface import as_surface
+    from heartkit.prediction import Predictor
+
+    pred = Predictor.from_checkpoint(checkpoint, space=space)
+    rel, ef, si, secs = [], [], [], []
+    for series in sorted(p for p in series_root.iterdir() if (p / "phase_00").is_dir()):
+        preds = list(pred.predict_series(series))
+        lv = []
+        for p in preds:
+            m = p.mesh(-1, "S")
+            lv.append(mesh_volumes_ml(m, ("LV",))["LV"])
+            s = as_surface(m, "prediction")
+            si.append(self_intersection_pct(s.vertices, s.faces, s.face_region)["WH"])
+            secs.append(p.seconds)
+        truth = truth_volumes_ml(series, structures=("LV",))[0]["LV"]
+        rel += [abs(a - b) / b for a, b in zip(lv, truth)]
+        ef.append(100.0 * abs(ejection_fraction(lv) - ejection_fraction(truth)))
+    return {"lv_volume_rel_error": float(np.mean(rel)), "ef_abs_error_pts": float(np.mean(ef)),
+            "self_intersect_pct": float(np.mean(si)), "seconds_per_volume": float(np.median(secs))}
+
+
+def main(argv=None) -> int:
+    from heartkit._log import get_logger
+    from heartkit.demo.plan import DemoPlan
+    from heartkit.demo.stages import demo_space, make_cohorts, training_config
+    from heartkit.training import train
+    from heartkit.training.config import apply_overrides, resolve_config
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True, type=Path, help="run folder (the candidate's checkpoints and log)")
+    ap.add_argument("--minutes", type=float, default=6.0, help="training budget in minutes (default 6)")
+    ap.add_argument("--data", type=Path, default=Path("runs/demo/data"), help="the demo's cohorts folder")
+    ap.add_argument("--eval-only", action="store_true", help="score OUT/best.pt again without training")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="a training-config override on top of the demo's (repeatable)")
+    args = ap.parse_args(argv)
+    log = get_logger("heartkit.select")
+
+    plan = DemoPlan.default()
+    cohorts = make_cohorts(plan, args.data)
+    cohorts = {k: v for k, v in cohorts.items() if not k.startswith("test")}  # never read here
+    space, space_path = demo_space(args.data.parent)
+    cfg = apply_overrides(resolve_config(training_config(plan, cohorts, space_path, args.minutes)), args.sets)
+    t0 = time.time()
+    if not args.eval_only:
+        train(cfg, args.out, resume=(args.out / "last.pt").exists())
+    minutes = (time.time() - t0) / 60.0
+    rows = list(csv.DictReader(open(args.out / "log.csv")))
+    dice = [float(r["val_dice_wh"]) if r.get("val_dice_wh") not in (None, "") else math.nan for r in rows]
+    best = int(np.nanargmax(dice))
+    res = {"overrides": args.sets, "minutes": args.minutes, "steps": int(rows[-1]["step"]),
+           "epochs": len(rows), "val_dice_wh": dice[best], "best_epoch": best + 1,
+           "val_dice_wh_last": dice[-1], "train_minutes_wall": minutes}
+    res.update(_val_motion(args.out / "best.pt", space, cohorts["val_4d"]))
+    (args.out / "selection.json").write_text(json.dumps(res, indent=1))
+    log.info("selection %s: %s", args.out, json.dumps(res))
+    print(json.dumps(res))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
