@@ -34,6 +34,7 @@ model:
   encoder_widths: [8, 16, 32, 64, 128]
   dropout: 0.0
   seg_head: true
+  seg_classes: 1
   decoder_widths: [32, 16, 8, 4]
   deep_supervision: true
   fourier_features: 192
@@ -55,9 +56,9 @@ loss:
   combine_scale: 10.0
   weight_V: 0.5
   weight_S: 0.5
-  consistency: 0.5
+  consistency: 5.0
   wall_weight: 2.0
-  bbox_mask: true
+  bbox_mask: false
   cap_weight: 2.0
   cap_coplanar_weight: 1.0
   cap_orthogonal_weight: 0.5
@@ -73,4 +74,5 @@ scheduler: {kind: cosine, warmup_steps: 20, factor: 0.5, patience: 5, min_lr: 1.
   threshold: 0.0001}
 train: {epochs: 400, batch_size: 2, early_stopping: null, monitor: val_dice, seed: 0,
   init: null, device: auto, num_threads: 2, channels_last: true, deterministic: false,
-  checkpoint_every: 0, val_dice: true, max_steps: null, max_minutes: 45.0, find_unused_parameters: true}
+  checkpoint_every: 0, val_dice: true, val_every: 3, max_steps: null, max_minutes: 30.0,
+  find_unused_parameters: true}

@@ -61,7 +61,7 @@ def training_config(plan: DemoPlan, cohorts: dict, space_path: Path, minutes: fl
     """The demo's training overrides (onto ``heartkit/training/default.yaml``): its cohorts, budget and schedule.
 
     Three settings differ from the defaults because they were chosen on the demo's validation split
-    (``benchmarks/select_on_val.py``, pretrained/README.md "Data and model selection"):
+    (``scripts/select_on_val.py``, pretrained/README.md "Data and model selection"):
     ``loss.bbox_mask: false`` (the phantoms' ground-truth surfaces are never clipped, so the mask only
     hides predicted faces that stray out of the heart's box), ``loss.consistency: 5`` (S held closer
     to the smooth V: fewer self-intersecting faces of S) and ``train.val_every: 3`` (whole-heart

@@ -12,11 +12,14 @@ Reported, into ``OUT/selection.json`` and the log:
 * ``lv_volume_rel_error`` and ``ef_abs_error_pts`` over the two validation series (mean over
   phases / series), and ``self_intersect_pct`` of those predictions, from ``best.pt``.
 
-    .venv/bin/python benchmarks/select_on_val.py --out runs/select/base --minutes 6 \\
-        [--set loss.bbox_mask=false --set loss.cap_weight=0.5 ...]
+    .venv/bin/python scripts/select_on_val.py --out runs/select/base --minutes 30 --set train.max_steps=185 \\
+        [--set loss.bbox_mask=false --set loss.consistency=5.0 ...]
 
-The cohorts are generated (or reused) under ``--data`` (default ``runs/demo/data``, the folder
-``make demo`` writes), so a candidate sees exactly ``make demo``'s subjects.
+The training and validation cohorts are generated (or reused) under ``--data`` (default
+``runs/demo/data``, the folder ``make demo`` writes), so a candidate sees exactly ``make demo``'s
+subjects; the test cohorts are neither made nor read. ``--fast`` uses the demo's CI plan (32^3,
+a few subjects) to check the script itself. ``--eval-only`` scores ``OUT/best.pt`` of a finished
+run again (``make demo``'s ``runs/demo/train`` too).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -67,31 +71,38 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, type=Path, help="run folder (the candidate's checkpoints and log)")
     ap.add_argument("--minutes", type=float, default=6.0, help="training budget in minutes (default 6)")
     ap.add_argument("--data", type=Path, default=Path("runs/demo/data"), help="the demo's cohorts folder")
+    ap.add_argument("--fast", action="store_true", help="the demo's tiny CI plan (checks the script, not a recipe)")
     ap.add_argument("--eval-only", action="store_true", help="score OUT/best.pt again without training")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="a training-config override on top of the demo's (repeatable)")
     args = ap.parse_args(argv)
     log = get_logger("heartkit.select")
 
-    plan = DemoPlan.default()
+    base = DemoPlan.fast() if args.fast else DemoPlan.default()
+    plan = replace(base, test_ct=0, test_mr=0, test_4d=0, test_roi=0)  # the test split is never made or read here
+    if args.minutes <= 0:
+        ap.error("--minutes: must be positive")
+    if args.eval_only and not (args.out / "best.pt").exists():
+        ap.error(f"--eval-only: {args.out / 'best.pt'} does not exist (train the candidate first)")
     cohorts = make_cohorts(plan, args.data)
-    cohorts = {k: v for k, v in cohorts.items() if not k.startswith("test")}  # never read here
     space, space_path = demo_space(args.data.parent)
     cfg = apply_overrides(resolve_config(training_config(plan, cohorts, space_path, args.minutes)), args.sets)
     t0 = time.time()
     if not args.eval_only:
         train(cfg, args.out, resume=(args.out / "last.pt").exists())
-    minutes = (time.time() - t0) / 60.0
+    minutes = (time.time() - t0) / 60.0 if not args.eval_only else None
     rows = list(csv.DictReader(open(args.out / "log.csv")))
     dice = [float(r["val_dice_wh"]) if r.get("val_dice_wh") not in (None, "") else math.nan for r in rows]
     best = int(np.nanargmax(dice))
-    res = {"overrides": args.sets, "minutes": args.minutes, "steps": int(rows[-1]["step"]),
+    res = {"overrides": args.sets, "minutes": None if args.eval_only else args.minutes, "steps": int(rows[-1]["step"]),
            "epochs": len(rows), "val_dice_wh": dice[best], "best_epoch": best + 1,
            "val_dice_wh_last": dice[-1], "train_minutes_wall": minutes}
     res.update(_val_motion(args.out / "best.pt", space, cohorts["val_4d"]))
-    (args.out / "selection.json").write_text(json.dumps(res, indent=1))
+    from heartkit.io.atomic import atomic_write_json
+
+    atomic_write_json(args.out / "selection.json", res)
     log.info("selection %s: %s", args.out, json.dumps(res))
-    print(json.dumps(res))
+    print(json.dumps(res))  # the script's result, for a shell pipeline
     return 0
 
 
