@@ -68,9 +68,9 @@ def training_config(plan: DemoPlan, cohorts: dict, space_path: Path, minutes: fl
     Dice of the validation cases costs about a quarter of an epoch; the cosine schedule's last epoch,
     always validated, is the best one in practice).
 
-    The study (:mod:`heartkit.study`) starts every arm from this same dict, with the paper's loss
-    mask put back (:func:`heartkit.study.train.arm_config`), its own budget, and selection on the
-    validation loss.
+    The study (:mod:`heartkit.study`) starts every arm from this same dict, with the paper's
+    bounding-box mask and consistency weight put back (:func:`heartkit.study.train.arm_config`),
+    its own budget, and selection on the validation loss.
     """
     return {
         "data": {
