@@ -64,6 +64,7 @@ def main(argv=None) -> int:
     from heartkit._log import get_logger
     from heartkit.demo.plan import DemoPlan
     from heartkit.demo.stages import demo_space, make_cohorts, training_config
+    from heartkit.io.atomic import atomic_write_json
     from heartkit.training import train
     from heartkit.training.config import apply_overrides, resolve_config
 
@@ -98,8 +99,6 @@ def main(argv=None) -> int:
            "epochs": len(rows), "val_dice_wh": dice[best], "best_epoch": best + 1,
            "val_dice_wh_last": dice[-1], "train_minutes_wall": minutes}
     res.update(_val_motion(args.out / "best.pt", space, cohorts["val_4d"]))
-    from heartkit.io.atomic import atomic_write_json
-
     atomic_write_json(args.out / "selection.json", res)
     log.info("selection %s: %s", args.out, json.dumps(res))
     print(json.dumps(res))  # the script's result, for a shell pipeline

@@ -31,10 +31,10 @@ from .caps import cap_coplanarity, cap_orthogonality
 from .combine import geometric_combination
 from .consistency import consistency_loss
 from .faces import face_centroids, face_normals
+from .multiclass import multiclass_loss
 from .nearest import NearestIndex
 from .normal import normal_loss
 from .point import match_faces, point_loss
-from .multiclass import multiclass_loss
 from .segmentation import segmentation_loss
 from .topology import MeshTopology
 
