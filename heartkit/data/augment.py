@@ -264,6 +264,21 @@ class Augmentation:
             x = m.backward(x)
         return x
 
+    def volume_ratio(self) -> float:
+        """Volume of the augmented anatomy / the original's: the product of the affine maps' ``|det A|``,
+        or ``nan`` when an elastic warp is among the maps.
+
+        An elastic warp changes each structure's volume by its own few percent, which only a
+        remeshing of the truth could tell exactly; a volume target after one is therefore unknown.
+        """
+        r = 1.0
+        for m in self.maps:
+            if isinstance(m, ElasticMap):
+                return float("nan")
+            if isinstance(m, AffineMap):
+                r *= abs(float(np.linalg.det(m.A)))
+        return r
+
     def backward_jacobian(self, y, h: float = 1e-4) -> np.ndarray:
         """``(n, 3, 3)`` Jacobian of :meth:`backward` at augmented points ``y`` (central differences)."""
         y = np.asarray(y, dtype=np.float64)

@@ -33,14 +33,14 @@ from ..frames import Cube
 from .augment import AugmentConfig, augmentation_rng, sample_augmentation
 from .preprocess import (BACKGROUND, check_modality, cube_grid_points, grid_to_voxel_coords, guess_modality,
                          normalize_intensity, points_to_grid, sample_at)
-from .surfaces import read_truth, subsample, truth_from_labels
+from .surfaces import label_volumes, read_truth, subsample, truth_from_labels, truth_volumes
 
 log = get_logger(__name__)
 
 __all__ = ["CaseFiles", "CaseDataset", "collate", "find_cases", "CACHE_VERSION"]
 
 #: bump when the cached record's content changes
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -227,6 +227,8 @@ class CaseDataset(torch.utils.data.Dataset):
         Returns a dict: ``image`` ``[I, J, K]`` float32 normalised to [-1, 1] (voxel frame),
         ``labels`` ``[I, J, K]`` uint8 (or ``None``), ``affine`` ``(4, 4)`` voxel -> world mm,
         ``points``/``normals`` ``(m, 3)`` float64 world mm, ``region`` ``(m,)`` int64,
+        ``volumes`` ``(8,)`` float64 mm^3 per label (:func:`~heartkit.data.surfaces.truth_volumes`
+        of ``truth.vtp``, else :func:`~heartkit.data.surfaces.label_volumes`; ``nan`` = unknown),
         ``modality``, ``case``.
         """
         if i in self._records:
@@ -270,23 +272,26 @@ class CaseDataset(torch.utils.data.Dataset):
                 labels = normalize_labels(lab, name=str(c.label))
             except InputError as e:
                 raise FileFormatError(str(e)) from None
+        volumes = np.full(8, np.nan)
         if c.truth is not None:
             pts, nrm, reg = read_truth(c.truth)
+            volumes = truth_volumes(c.truth)
         elif labels is not None:
             pts, nrm, reg = truth_from_labels(labels, affine, name=str(c.label))
+            volumes = label_volumes(labels, affine)
         else:
             pts, nrm, reg = np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64)
         keep = subsample(len(pts), self.max_points, c.name)
         if keep is not None:
             pts, nrm, reg = pts[keep], nrm[keep], reg[keep]
         return {"image": norm, "labels": labels, "affine": affine, "points": pts, "normals": nrm,
-                "region": reg, "modality": modality, "case": c.name}
+                "region": reg, "volumes": volumes, "modality": modality, "case": c.name}
 
     @staticmethod
     def _write_cache(path: Path, rec: dict) -> None:
         from ..io.atomic import atomic_path
 
-        arrays = {k: rec[k] for k in ("image", "affine", "points", "normals", "region")}
+        arrays = {k: rec[k] for k in ("image", "affine", "points", "normals", "region", "volumes")}
         if rec["labels"] is not None:
             arrays["labels"] = rec["labels"]
         arrays["meta"] = np.array(json.dumps({"modality": rec["modality"], "case": rec["case"]}))
@@ -298,7 +303,8 @@ class CaseDataset(torch.utils.data.Dataset):
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             return {"image": z["image"], "labels": z["labels"] if "labels" in z.files else None, "affine": z["affine"],
-                    "points": z["points"], "normals": z["normals"], "region": z["region"], **meta}
+                    "points": z["points"], "normals": z["normals"], "region": z["region"], "volumes": z["volumes"],
+                    **meta}
 
     # ------------------------------------------------------------------ samples
     def cube(self, i: int) -> Cube:
@@ -312,7 +318,9 @@ class CaseDataset(torch.utils.data.Dataset):
         Returns the sample dict (grid frame of ``cube``):
         ``image`` ``[1, N, N, N]`` float32, ``occupancy`` ``[1, N, N, N]`` float32 (0/1 heart),
         ``labels`` ``[N, N, N]`` uint8, ``gt_points`` ``[m, 3]`` float32 grid, ``gt_normals``
-        ``[m, 3]`` float32 unit, ``gt_region`` ``[m]`` int64, ``cube`` (``Cube.to_dict()``, the
+        ``[m, 3]`` float32 unit, ``gt_region`` ``[m]`` int64, ``gt_volume`` ``[8]`` float32 volume of
+        each label's truth in grid units^3 (the augmentation's affine volume change applied; ``nan`` =
+        unknown, and after an elastic warp), ``cube`` (``Cube.to_dict()``, the
         map back to world mm; after a spatial augmentation it is the un-augmented cube),
         ``case`` str, ``modality`` str, ``augmented`` bool.
         """
@@ -336,7 +344,9 @@ class CaseDataset(torch.utils.data.Dataset):
             labels = np.zeros((N, N, N), np.uint8)
         pts = points_to_grid(rec["points"], cube) if len(rec["points"]) else np.zeros((0, 3), np.float32)
         nrm = np.asarray(rec["normals"], np.float32)
+        gt_volume = np.asarray(rec["volumes"], np.float64) * (2.0 / cube.extent) ** 3  # mm^3 -> grid units^3
         if aug is not None:
+            gt_volume = gt_volume * aug.volume_ratio()  # nan after an elastic warp: volume unknown
             inside = aug.box_mask(self._grid)
             if inside is not None:
                 inside = inside.reshape(N, N, N)
@@ -352,6 +362,7 @@ class CaseDataset(torch.utils.data.Dataset):
             "gt_points": torch.from_numpy(np.ascontiguousarray(pts, np.float32)),
             "gt_normals": torch.from_numpy(np.ascontiguousarray(nrm, np.float32)),
             "gt_region": torch.from_numpy(np.asarray(rec["region"], np.int64)),
+            "gt_volume": torch.from_numpy(gt_volume.astype(np.float32)),
             "cube": cube.to_dict(),
             "case": rec["case"],
             "modality": rec["modality"],
@@ -363,12 +374,12 @@ class CaseDataset(torch.utils.data.Dataset):
         return sample
 
 
-_STACK = ("image", "occupancy", "labels")
+_STACK = ("image", "occupancy", "labels", "gt_volume")
 
 
 def collate(samples: list[dict]) -> dict:
     """Batch samples: volumes stacked (``image``/``occupancy`` ``[B, 1, N, N, N]``, ``labels``
-    ``[B, N, N, N]``), per-case point sets, cubes, names and modalities as lists."""
+    ``[B, N, N, N]``, ``gt_volume`` ``[B, 8]``), per-case point sets, cubes, names and modalities as lists."""
     if not samples:
         raise InputError("samples: cannot collate an empty list")
     batch = {}

@@ -12,7 +12,10 @@ from ..geometry import polydata_faces, region_ids
 
 log = get_logger(__name__)
 
-__all__ = ["read_truth", "truth_from_labels", "subsample"]
+__all__ = ["read_truth", "truth_from_labels", "truth_volumes", "label_volumes", "subsample"]
+
+#: length of the per-case volume vector: index = heartkit label (0 = background, always nan)
+N_LABELS = 8
 
 
 def read_truth(path):
@@ -80,6 +83,68 @@ def truth_from_labels(labels, affine, name: str = "labels"):
     nrm = np.asarray(mesh.point_data["Normals"], np.float64)
     nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
     return pts, nrm, np.asarray(mesh.point_data["RegionId"]).astype(np.int64)
+
+
+def truth_volumes(path) -> np.ndarray:
+    """Enclosed volume of every structure of a ground-truth surface file.
+
+    Each structure's faces (cell ``RegionId``) are a closed, outward-oriented surface
+    (the phantom's ``truth.vtp`` is never clipped), so :func:`heartkit.geometry.signed_volume`
+    gives its volume.
+
+    Args:
+        path: a ``.vtp`` in world mm (as :func:`read_truth`).
+    Returns:
+        ``(8,)`` float64 mm^3 indexed by heartkit label; ``nan`` for the background and for
+        structures the file does not have.
+    Raises:
+        FileFormatError naming the file when it is unreadable or has no ``RegionId``.
+    """
+    from ..geometry import signed_volume
+    from ..io.mesh import read_mesh
+
+    path = Path(path)
+    mesh = read_mesh(path)
+    tri = mesh if mesh.is_all_triangles else mesh.triangulate()
+    F = polydata_faces(tri)
+    ids = region_ids(tri, F)
+    if ids is None:
+        raise FileFormatError(f"{path}: no RegionId array (point or cell)")
+    fr = ids[1]
+    out = np.full(N_LABELS, np.nan)
+    P = np.asarray(tri.points, np.float64)
+    for r in np.unique(fr):
+        if 0 < int(r) < N_LABELS:
+            out[int(r)] = signed_volume(P, F[fr == r])
+    return out
+
+
+def label_volumes(labels, affine) -> np.ndarray:
+    """Volume of every structure of a label map, where the map holds all of it.
+
+    A structure with a voxel on the array's border may be clipped by the field of view,
+    so its volume is unknown (``nan``): a volume loss must not pull the mesh towards a
+    cut-off chamber.
+
+    Args:
+        labels: ``[I, J, K]`` uint8 heartkit labels (0..7), voxel frame.
+        affine: ``(4, 4)`` voxel -> world mm.
+    Returns:
+        ``(8,)`` float64 mm^3 (voxel count x voxel volume) indexed by label; ``nan`` for the
+        background, absent structures and structures touching the border.
+    """
+    lab = np.asarray(labels)
+    counts = np.bincount(lab.ravel(), minlength=N_LABELS)[:N_LABELS].astype(np.float64)
+    border = np.zeros(N_LABELS, bool)
+    for ax in range(3):
+        for sl in (0, -1):
+            on_face = np.unique(np.take(lab, sl, axis=ax))
+            border[on_face[on_face < N_LABELS]] = True
+    vox = abs(float(np.linalg.det(np.asarray(affine, np.float64)[:3, :3])))
+    out = counts * vox
+    out[(counts == 0) | border] = np.nan
+    out[0] = np.nan
+    return out
 
 
 def subsample(n: int, max_points: int | None, key: str) -> np.ndarray | None:

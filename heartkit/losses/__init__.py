@@ -14,6 +14,7 @@ from .regularize import edge_length_loss, laplacian_loss, vertex_gcn_loss
 from .segmentation import segmentation_loss, soft_dice
 from .topology import MeshTopology
 from .total import LossConfig, total_loss
+from .volume import enclosed_volume, volume_loss
 
 __all__ = [
     "LossConfig", "MeshTopology", "total_loss",
@@ -23,4 +24,5 @@ __all__ = [
     "NearestIndex", "nearest_indices", "nearest_bruteforce",
     "face_centroids", "face_normals",
     "laplacian_loss", "edge_length_loss", "vertex_gcn_loss",
+    "enclosed_volume", "volume_loss",
 ]

@@ -6,7 +6,8 @@ against GT points of region ``r``)::
     P_r = wV P_r(V) + wS P_r(S) + w_cons ||S - V||^2_r        (point, + consistency as the original)
     N_r = wV N_r(V) + wS N_r(S)                               (normal)
     C_r = wV C_r(V) + wS C_r(S),  C = sum_caps [coplanar + 0.5 orthogonal]
-    mesh_k = sum_r [(10 P_r)^a (10 N_r)^b + 20 C_r]           (mean over the batch)
+    mesh_k = sum_r [(10 P_r)^a (10 N_r)^b + 20 C_r + w_vol Vol_r]   (mean over the batch)
+    Vol_r = wV |vol_r(V)/vol_r - 1| + wS |vol_r(S)/vol_r - 1|  (heartkit's; w_vol = 0 by default)
 
     total = sum_k w_k mesh_k + w_seg seg                      (w = 1, 1, 2; w_seg = 100)
 
@@ -37,6 +38,7 @@ from .normal import normal_loss
 from .point import match_faces, point_loss
 from .segmentation import segmentation_loss
 from .topology import MeshTopology
+from .volume import volume_loss
 
 __all__ = ["LossConfig", "MeshTopology", "total_loss", "mesh_terms"]
 
@@ -59,6 +61,8 @@ class LossConfig:
         block_weights: per-block weight of its mesh loss (last block 2).
         seg_weight: weight of the segmentation loss relative to the mesh losses.
         seg_level_weights: deep-supervision weights, full resolution first.
+        volume_weight: weight of the relative volume error of each structure whose truth volume
+            is known (``batch["gt_volume"]``); 0 (the paper's loss) turns it off.
     """
 
     point_exponent: float = 0.3
@@ -75,6 +79,7 @@ class LossConfig:
     block_weights: tuple = (1.0, 1.0, 2.0)
     seg_weight: float = 100.0
     seg_level_weights: tuple = (1.0, 0.5, 0.25)
+    volume_weight: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -83,6 +88,8 @@ class LossConfig:
                 object.__setattr__(self, f.name, tuple(v))
         if self.weight_V < 0 or self.weight_S < 0 or self.weight_V + self.weight_S <= 0:
             raise InputError(f"weight_V, weight_S: must be >= 0 and not both 0, got {self.weight_V}, {self.weight_S}")
+        if not (isinstance(self.volume_weight, (int, float)) and 0.0 <= float(self.volume_weight) < float("inf")):
+            raise InputError(f"volume_weight: must be a number >= 0, got {self.volume_weight!r}")
 
     def to_dict(self) -> dict:
         return json.loads(json.dumps(asdict(self)))
@@ -117,7 +124,8 @@ def _structure_terms(X, topo: MeshTopology, gt_sub: dict, cfg: LossConfig) -> di
     return out
 
 
-def mesh_terms(S: torch.Tensor, V: torch.Tensor, topo: MeshTopology, gt_sub: dict, cfg: LossConfig):
+def mesh_terms(S: torch.Tensor, V: torch.Tensor, topo: MeshTopology, gt_sub: dict, cfg: LossConfig,
+               gt_volume: torch.Tensor | None = None):
     """One block's mesh loss for one sample.
 
     Args:
@@ -125,9 +133,12 @@ def mesh_terms(S: torch.Tensor, V: torch.Tensor, topo: MeshTopology, gt_sub: dic
         topo: the template's :class:`MeshTopology` (on the same device).
         gt_sub: structure -> ``(points [m_r, 3], normals [m_r, 3], NearestIndex)``.
         cfg: weights.
+        gt_volume: ``[8]`` truth volume per label, grid units^3 (``nan`` = unknown: no volume
+            term for that structure); used when ``cfg.volume_weight > 0``.
     Returns:
         ``(loss, terms)``: scalar tensor and a dict of scalar tensors (mean over structures)
-        ``point_V, point_S, normal_V, normal_S, coplanar, orthogonal, consistency``.
+        ``point_V, point_S, normal_V, normal_S, coplanar, orthogonal, consistency`` and, with a
+        volume weight, ``volume`` (the relative error of S, mean over the structures it covers).
     """
     wV, wS = cfg.weight_V, cfg.weight_S
     tv = _structure_terms(V, topo, gt_sub, cfg) if wV else {}
@@ -135,6 +146,7 @@ def mesh_terms(S: torch.Tensor, V: torch.Tensor, topo: MeshTopology, gt_sub: dic
     zero = S.new_zeros(())
     loss = zero
     acc = defaultdict(lambda: zero)
+    n_vol = 0
     for r in gt_sub:
         Pv, Nv, Cv, Ov = tv.get(r, (zero,) * 4)
         Ps, Ns, Cs, Os = ts.get(r, (zero,) * 4)
@@ -146,11 +158,21 @@ def mesh_terms(S: torch.Tensor, V: torch.Tensor, topo: MeshTopology, gt_sub: dic
         cap = cfg.cap_coplanar_weight * cop + cfg.cap_orthogonal_weight * ort
         loss = loss + geometric_combination(P, N, cfg.point_exponent, cfg.normal_exponent, cfg.combine_scale) \
             + cfg.cap_weight * cap
+        if cfg.volume_weight and gt_volume is not None and r < len(gt_volume) and bool(gt_volume[r] > 0):
+            F_r = topo.faces[topo.region_faces[r]]
+            vol_s = volume_loss(S, F_r, gt_volume[r]) if wS else zero
+            vol_v = volume_loss(V, F_r, gt_volume[r]) if wV else zero
+            loss = loss + cfg.volume_weight * (wV * vol_v + wS * vol_s)
+            acc["volume"] = acc["volume"] + vol_s.detach()
+            n_vol += 1
         for k, v in (("point_V", Pv), ("point_S", Ps), ("normal_V", Nv), ("normal_S", Ns),
                      ("coplanar", cop), ("orthogonal", ort), ("consistency", cons)):
             acc[k] = acc[k] + v
     nr = max(len(gt_sub), 1)
-    return loss, {k: v / nr for k, v in acc.items()}
+    out = {k: v / nr for k, v in acc.items() if k != "volume"}
+    if n_vol:
+        out["volume"] = acc["volume"] / n_vol
+    return loss, out
 
 
 def _gt_structures(batch: dict, b: int, topo: MeshTopology, device) -> dict:
@@ -189,7 +211,7 @@ def total_loss(out: dict, batch: dict, topology: MeshTopology, cfg: LossConfig |
         ``(loss, terms)``: a scalar tensor and ``{name: float}`` with ``total``, ``seg``,
         ``seg/bce`` (``seg/ce`` for a multi-class head), ``seg/dice`` and per block ``b{k}/mesh``, ``b{k}/point_V``,
         ``b{k}/point_S``, ``b{k}/normal_V``, ``b{k}/normal_S``, ``b{k}/coplanar``,
-        ``b{k}/orthogonal``, ``b{k}/consistency``.
+        ``b{k}/orthogonal``, ``b{k}/consistency`` (and ``b{k}/volume`` with a volume weight).
     """
     cfg = cfg or LossConfig()
     blocks = out["blocks"]
@@ -206,13 +228,19 @@ def total_loss(out: dict, batch: dict, topology: MeshTopology, cfg: LossConfig |
     if S0.shape[1] != topology.n_vertices:
         raise InputError(f"topology: built for {topology.n_vertices} vertices, the prediction has {S0.shape[1]}")
     gts = [_gt_structures(batch, b, topology, dev) for b in range(B)]
+    gt_vol = None
+    if cfg.volume_weight:
+        if batch.get("gt_volume") is None or len(batch["gt_volume"]) != B:
+            raise InputError(f"batch: needs 'gt_volume' [B, 8] (one row per sample, {B}) for loss.volume_weight > 0")
+        gt_vol = torch.as_tensor(batch["gt_volume"], dtype=torch.float32, device=dev)
     terms: dict[str, float] = {}
     loss = S0.new_zeros(())
     for k, blk in enumerate(blocks):
         mesh_k = S0.new_zeros(())
         acc = defaultdict(float)
         for b in range(B):
-            l_b, t_b = mesh_terms(blk["S"][b], blk["V"][b], topology, gts[b], cfg)
+            l_b, t_b = mesh_terms(blk["S"][b], blk["V"][b], topology, gts[b], cfg,
+                                  None if gt_vol is None else gt_vol[b])
             mesh_k = mesh_k + l_b / B
             for name, v in t_b.items():
                 acc[name] += float(v.detach()) / B

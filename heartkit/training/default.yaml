@@ -69,6 +69,7 @@ loss:                         # heartkit.losses.LossConfig fields (Kong & Shadde
   block_weights: [1.0, 1.0, 2.0]
   seg_weight: 100.0           # segmentation (BCE + 1 - soft Dice) relative to the mesh losses
   seg_level_weights: [1.0, 0.5, 0.25]  # deep supervision, full resolution first
+  volume_weight: 0.0          # heartkit's: weight of each structure's |vol(mesh)/vol(truth) - 1| (0 = the paper's loss)
 
 optim:
   lr: 1.0e-3                  # Adam (the paper: 1e-3 for the whole-heart task)
