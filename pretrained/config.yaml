@@ -1,8 +1,8 @@
 # resolved heartkit training config (every value the run used)
 data:
-  train: [/work/main/runs/ship/data/train_ct, /work/main/runs/ship/data/train_mr,
-    /work/main/runs/ship/data/train_crop]
-  val: [/work/main/runs/ship/data/val_ct, /work/main/runs/ship/data/val_mr, /work/main/runs/ship/data/val_4d]
+  train: [/work/main/runs/ship45/data/train_ct, /work/main/runs/ship45/data/train_mr,
+    /work/main/runs/ship45/data/train_crop]
+  val: [/work/main/runs/ship45/data/val_ct, /work/main/runs/ship45/data/val_mr, /work/main/runs/ship45/data/val_4d]
   size: 64
   fit: max
   modality: null
@@ -27,7 +27,7 @@ augment:
   crop_prob: 0.1
   crop_start: [0.0, 0.3333]
   crop_end: [0.75, 1.0]
-space: /work/main/runs/ship/space.npz
+space: /work/main/runs/ship45/space.npz
 model:
   input_size: 64
   in_channels: 1
@@ -65,6 +65,7 @@ loss:
   block_weights: [1.0, 1.0, 2.0]
   seg_weight: 100.0
   seg_level_weights: [1.0, 0.5, 0.25]
+  volume_weight: 0.0
 optim:
   lr: 0.003
   betas: [0.9, 0.999]
@@ -74,5 +75,5 @@ scheduler: {kind: cosine, warmup_steps: 20, factor: 0.5, patience: 5, min_lr: 1.
   threshold: 0.0001}
 train: {epochs: 400, batch_size: 2, early_stopping: null, monitor: val_dice, seed: 0,
   init: null, device: auto, num_threads: 2, channels_last: true, deterministic: false,
-  checkpoint_every: 0, val_dice: true, val_every: 3, max_steps: null, max_minutes: 30.0,
+  checkpoint_every: 0, val_dice: true, val_every: 3, max_steps: null, max_minutes: 45.0,
   find_unused_parameters: true}
