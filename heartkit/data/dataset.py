@@ -274,8 +274,11 @@ class CaseDataset(torch.utils.data.Dataset):
                 raise FileFormatError(str(e)) from None
         volumes = np.full(8, np.nan)
         if c.truth is not None:
-            pts, nrm, reg = read_truth(c.truth)
-            volumes = truth_volumes(c.truth)
+            from ..io.mesh import read_mesh
+
+            truth = read_mesh(c.truth)  # read once for the points and the volumes
+            pts, nrm, reg = read_truth(c.truth, mesh=truth)
+            volumes = truth_volumes(c.truth, mesh=truth)
         elif labels is not None:
             pts, nrm, reg = truth_from_labels(labels, affine, name=str(c.label))
             volumes = label_volumes(labels, affine)

@@ -18,11 +18,13 @@ __all__ = ["read_truth", "truth_from_labels", "truth_volumes", "label_volumes", 
 N_LABELS = 8
 
 
-def read_truth(path):
+def read_truth(path, mesh=None):
     """Read a ground-truth surface file (world mm, point ``RegionId`` and ``Normals``).
 
     Args:
         path: a ``.vtp`` (or any mesh pyvista reads) in world mm.
+        mesh: the file already read (``pyvista.PolyData``), so that a caller who also needs
+            :func:`truth_volumes` reads it once; ``path`` then only names it in messages.
     Returns:
         ``(points, normals, region)``: ``(m, 3)`` float64 world mm, ``(m, 3)`` float64
         unit outward normals, ``(m,)`` int64 structure labels.
@@ -33,7 +35,7 @@ def read_truth(path):
     from ..io.mesh import read_mesh
 
     path = Path(path)
-    mesh = read_mesh(path)
+    mesh = read_mesh(path) if mesh is None else mesh
     fd = mesh.field_data
     if "heartkit_frame" in fd and str(fd["heartkit_frame"][0]) != "world":
         raise FileFormatError(f"{path}: ground truth must be in the world frame, file says {fd['heartkit_frame'][0]!r}")
@@ -85,7 +87,7 @@ def truth_from_labels(labels, affine, name: str = "labels"):
     return pts, nrm, np.asarray(mesh.point_data["RegionId"]).astype(np.int64)
 
 
-def truth_volumes(path) -> np.ndarray:
+def truth_volumes(path, mesh=None) -> np.ndarray:
     """Enclosed volume of every structure of a ground-truth surface file.
 
     Each structure's faces (cell ``RegionId``) are a closed, outward-oriented surface
@@ -94,6 +96,7 @@ def truth_volumes(path) -> np.ndarray:
 
     Args:
         path: a ``.vtp`` in world mm (as :func:`read_truth`).
+        mesh: the file already read (``pyvista.PolyData``); ``path`` then only names it in messages.
     Returns:
         ``(8,)`` float64 mm^3 indexed by heartkit label; ``nan`` for the background and for
         structures the file does not have.
@@ -104,7 +107,7 @@ def truth_volumes(path) -> np.ndarray:
     from ..io.mesh import read_mesh
 
     path = Path(path)
-    mesh = read_mesh(path)
+    mesh = read_mesh(path) if mesh is None else mesh
     tri = mesh if mesh.is_all_triangles else mesh.triangulate()
     F = polydata_faces(tri)
     ids = region_ids(tri, F)
