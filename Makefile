@@ -7,7 +7,7 @@ export VTK_DEFAULT_OPENGL_WINDOW := vtkEGLRenderWindow
 export PYVISTA_OFF_SCREEN := true
 export MPLBACKEND := Agg
 
-.PHONY: demo study test lab install clean bench
+.PHONY: demo study test test-kernels lab install clean bench
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -25,6 +25,14 @@ study: $(STAMP)
 
 test: $(STAMP)
 	HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2
+
+# The numerics-sensitive tests (marker `numerics`, tests/conftest.py) once more under other CPU kernels:
+# PyTorch's scalar kernels, OpenBLAS's Sandybridge kernels (AVX, no FMA), MKL without AVX2, one thread per
+# worker. A test that assumed bit-equality of floats fails here, not on a user's machine. CI runs it too.
+KERNELS := ATEN_CPU_CAPABILITY=default OPENBLAS_CORETYPE=Sandybridge MKL_ENABLE_INSTRUCTIONS=SSE4_2 \
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+test-kernels: $(STAMP)
+	$(KERNELS) HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2 -m numerics
 
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks/

@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "phantom": ("heartkit.phantom.cli", "generate a synthetic whole-heart cohort (images, labels, meshes)"),
     "template": ("heartkit.template.cli", "build a whole-heart template mesh from a label volume"),
     "space": ("heartkit.space.cli", "compute handles and biharmonic coordinates (the deformation space)"),
+    "fit": ("heartkit.space.fit_cli", "fit the template's handles to a surface, a label map or class probabilities"),
     "train": ("heartkit.training.cli", "train the mesh-deformation network"),
     "localiser": ("heartkit.roi.cli", "train the heart localiser (the coarse pass of predict --roi auto)"),
     "predict": ("heartkit.prediction.cli", "predict whole-heart meshes for an image"),

@@ -32,3 +32,44 @@ def one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(n)
+
+
+def pytest_configure(config):
+    """No test reaches the network: the socket guard of tests/netguard fails any non-loopback connection,
+    naming the host and the calling package (the kit promises that nothing is downloaded at run time)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent / "netguard"))
+    import netguard
+
+    netguard.install()
+
+
+def pytest_report_header(config):
+    """One line at the start of the run for each system package a test needs and this machine lacks."""
+    import shutil
+
+    if os.environ.get("HEARTKIT_NO_BROWSER", "0") in ("", "0") and not (shutil.which("chromium")
+                                                                      or shutil.which("chromium-browser")):
+        return ["heartkit: chromium is missing, so the browser test will fail: install it with "
+                "`apt-get install -y chromium` (Debian), or set HEARTKIT_NO_BROWSER=1 to skip that test on purpose"]
+    return []
+
+
+#: the numerics-sensitive test modules: floating-point results that a CPU's kernels (vector width, FMA,
+#: BLAS blocking, thread count) can move in the last bits. `make test-kernels` runs them again under other
+#: kernels (ATEN_CPU_CAPABILITY=default, OPENBLAS_CORETYPE=Sandybridge, MKL without AVX, one thread), so an
+#: assumption of bit-equality shows up on the developer's machine, not only on a user's.
+NUMERICS = {
+    "test_phantom_determinism", "test_phantom_surfaces", "test_baselines_mesh", "test_frames", "test_geometry",
+    "test_space_biharmonic", "test_space_geometry", "test_space_surface_ffd", "test_space_fit", "test_losses_terms",
+    "test_losses_volume", "test_losses_nearest", "test_metrics_dice", "test_metrics_distance",
+    "test_metrics_voxelize", "test_metrics_intersection", "test_nn_graph", "test_nn_model", "test_nn_sampling",
+    "test_data_augment", "test_data_volumes", "test_notebook_05",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if Path(str(item.fspath)).stem in NUMERICS:
+            item.add_marker(pytest.mark.numerics)

@@ -14,6 +14,19 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+NETGUARD = Path(__file__).resolve().parent / "netguard"
+
+
+def guarded_env(env: dict, log: Path) -> dict:
+    """``env`` with the socket guard of ``tests/netguard`` on: every Python process started with it (a kernel,
+    JupyterLab) fails on a non-loopback connection and appends the attempt to ``log``."""
+    path = os.pathsep.join(p for p in (str(NETGUARD), env.get("PYTHONPATH", "")) if p)
+    return dict(env, PYTHONPATH=path, HEARTKIT_NETGUARD="1", HEARTKIT_NETGUARD_LOG=str(log))
+
+
+def network_attempts(log: Path) -> list:
+    """The connection attempts the guard recorded in ``log`` (one message each)."""
+    return log.read_text().splitlines() if log.exists() else []
 
 _RUNNER = r"""
 import sys, nbformat
@@ -66,6 +79,7 @@ def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None) 
     env = dict(os.environ, HEARTKIT_FAST="1", HEARTKIT_NO_PROGRESS="1", MPLBACKEND="Agg",
                VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow", PYVISTA_OFF_SCREEN="true")
     with tempfile.TemporaryDirectory() as d:
+        env = guarded_env(env, Path(d) / "network.log")
         src = path
         if parameters:
             src = Path(d) / ("in_" + path.name)
@@ -75,6 +89,9 @@ def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None) 
                               env=env, capture_output=True, text=True, timeout=timeout + 120)
         if proc.returncode != 0:
             raise NotebookError(f"{name} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}")
+        tried = network_attempts(Path(d) / "network.log")
+        if tried:
+            raise NotebookError(f"{name} tried the network:\n" + "\n".join(tried))
         return nbformat.read(out, as_version=4)
 
 
@@ -105,9 +122,28 @@ def number(pattern: str, text: str) -> float:
     return float(m.group(1))
 
 
+def problems(nb) -> list:
+    """What a student must never see in an executed notebook: error outputs (tracebacks) and stderr streams.
+
+    Returns one line per offending output, naming the cell (its index among the notebook's cells)."""
+    out = []
+    for i, c in enumerate(nb.cells):
+        if c.cell_type != "code":
+            continue
+        for o in c.get("outputs", []):
+            if o.get("output_type") == "error":
+                out.append(f"cell {i}: {o.get('ename')}: {o.get('evalue')}")
+            elif o.get("output_type") == "stream" and o.get("name") == "stderr":
+                out.append(f"cell {i}: stderr: {o.get('text', '')[:500]}")
+            elif "Traceback (most recent call last)" in o.get("text", ""):
+                out.append(f"cell {i}: a traceback printed to stdout: {o.get('text', '')[:500]}")
+    return out
+
+
 def run_checked(name: str, parameters: dict | None = None, timeout: int = 600):
-    """Run a notebook (:func:`run_notebook`) and fail if any cell shows an error; returns ``(nb, outputs, text)``."""
+    """Run a notebook (:func:`run_notebook`, the network blocked) and fail if any cell shows a traceback or
+    writes to stderr; returns ``(nb, outputs, text)``."""
     nb = run_notebook(name, timeout=timeout, parameters=parameters)
-    outs = code_outputs(nb)
-    assert not [o for o in outs if o.get("output_type") == "error"]
-    return nb, outs, output_text(nb)
+    bad = problems(nb)
+    assert not bad, f"{name}:\n" + "\n".join(bad)
+    return nb, code_outputs(nb), output_text(nb)

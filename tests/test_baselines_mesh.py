@@ -160,7 +160,15 @@ def test_ffdnet_output_shapes_and_frames(space):
         assert m(_image(1))["seg"] is None and m(_image(1), with_seg=True)["seg"] is not None
     # the control graph: 6-neighbour lattice, spectrum of L~ in [-1, 1]
     Lt = m.Lt.to_dense()
-    assert torch.equal(Lt, Lt.T) and int((Lt != 0).sum()) == c + 2 * len(lattice_edges(LATTICE))
+    # symmetric up to rounding: L~ comes out of floating-point arithmetic (the spectral scaling of L), whose
+    # last bits depend on the CPU kernel; its float32 entries are O(1), so a few ulps (1.2e-7 each) is 1e-6
+    torch.testing.assert_close(Lt, Lt.T, rtol=0, atol=1e-6)
+    # one entry per lattice edge and direction off the diagonal; the diagonal of the scaled normalised
+    # Laplacian is 0 in exact arithmetic on this bipartite lattice (lambda_max = 2), so its stored values are
+    # rounding residues whose zero-or-not depends on the CPU: count the off-diagonal pattern, bound the diagonal
+    off = Lt - torch.diag(torch.diagonal(Lt))
+    assert int((off.abs() > 1e-6).sum()) == 2 * len(lattice_edges(LATTICE))
+    assert float(torch.diagonal(Lt).abs().max()) < 1e-5
     ev = torch.linalg.eigvalsh(Lt.double())
     assert ev.min() >= -1 - 1e-6 and ev.max() <= 1 + 1e-6
     # the state_dict holds parameters and the Fourier matrix only (W_ffd is rebuilt from the space)

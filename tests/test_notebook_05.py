@@ -68,7 +68,9 @@ def test_notebook_05_runs_and_its_checks_hold():
         assert 0.0 < float(p) <= 2 * float(d) ** 2 + 1e-6
     # caps: flattening zeroes coplanarity, a tilt keeps it zero and breaks orthogonality
     m = re.search(r"tilt : coplanarity ([\d.]+) -> ([\d.]+), orthogonality ([\d.]+) -> ([\d.]+)", text)
-    assert m and float(m.group(2)) < 1e-3 and float(m.group(4)) > float(m.group(3))
+    # a 60-degree tilt leans the cap normal towards the wall by construction: the rise is tenths, against
+    # rounding and BLAS differences of 1e-6, so 0.05 is a margin no machine can cross by accident
+    assert m and float(m.group(2)) < 1e-3 and float(m.group(4)) > float(m.group(3)) + 0.05
     # consistency ~ 3 sigma^2
     cons = re.search(r"consistency: \[([^\]]+)\] \| 3 sigma\^2: \[([^\]]+)\]", text)
     a, b = ([float(v) for v in g.split()] for g in cons.groups())

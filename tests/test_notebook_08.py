@@ -13,19 +13,20 @@ import time
 
 import pytest
 
-from nbrun import code_outputs as _outputs, output_text, run_notebook
+from nbrun import code_outputs as _outputs, output_text, problems, run_notebook
 
 SMALL = {"FRAMES": 10, "EDGE_MM": 6.0, "PHASE_STEP": 2}
 
 
 def _run(name, out):
-    """Run a notebook with the small parameters: ``(outputs, text, seconds)``, no error output allowed."""
+    """Run a notebook with the small parameters (network blocked): ``(outputs, text, seconds)``; no traceback
+    and no stderr output allowed."""
     t0 = time.perf_counter()
     nb = run_notebook(name, timeout=300, parameters=dict(SMALL, OUT=str(out)))
     secs = time.perf_counter() - t0
-    outs = _outputs(nb)
-    assert not [o for o in outs if o.get("output_type") == "error"]
-    return outs, output_text(nb), secs
+    bad = problems(nb)
+    assert not bad, f"{name}:\n" + "\n".join(bad)
+    return _outputs(nb), output_text(nb), secs
 
 
 @pytest.fixture(scope="module")

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, MissingFileError
+from .predictor import FIT_MODES
 
 
 def configure(p):
@@ -32,6 +33,10 @@ def configure(p):
     p.add_argument("--localiser", default="auto", metavar="LOCALISER.pt",
                    help="heart localiser for --roi auto (default: localiser.pt next to the checkpoint, else "
                         "pretrained/localiser.pt)")
+    p.add_argument("--fit", default="none", choices=list(FIT_MODES),
+                   help="none (default: the paper's direct path, the network's handles), labels or probabilities "
+                        "(segment, then fit: the template's handles fitted to the network's own 8-class segmentation; "
+                        "the fitted mesh is written as one more block, mesh_block{last+1}.vtp)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder")
 
 
@@ -107,7 +112,7 @@ def run(args) -> int:
 
     roi = parse_roi(args.roi)
     cases = _cases(args.inputs)
-    pred = Predictor.from_checkpoint(args.checkpoint, space=args.space, localiser=args.localiser)
+    pred = Predictor.from_checkpoint(args.checkpoint, space=args.space, localiser=args.localiser, fit=args.fit)
     if args.handles:
         pred.set_handles(args.handles)
     onto = read_template(args.template) if args.template else None
@@ -124,7 +129,8 @@ def run(args) -> int:
             _roi_figure(base / "roi.png", path_of(cases, name), preds[0])
             if kind == "image":
                 preds[0].write(base)
-                print(f"{name}: {preds[0].seconds:.3f} s (network), {len(preds[0].blocks)} blocks -> {Path(args.out) / base.relative_to(tmp)}")
+                what = "network and fit" if "fit" in preds[0].extra else "network"
+                print(f"{name}: {preds[0].seconds:.3f} s ({what}), {len(preds[0].blocks)} blocks -> {Path(args.out) / base.relative_to(tmp)}")
             else:
                 for t, p in enumerate(preds):
                     p.write(base / f"phase_{t:02d}")

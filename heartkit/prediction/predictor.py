@@ -12,6 +12,9 @@ from .._log import get_logger
 from ..errors import FileFormatError, InputError, MissingFileError, MismatchError
 from ..frames import Cube
 from ..template.core import Template
+from ..labels import STRUCTURES
+from ..space.fit import fit_handles
+from ..space.targets import label_targets, probability_targets
 from .image import PreparedImage, prepare_array, read_modality
 from .meshes import to_world_mesh
 
@@ -20,6 +23,9 @@ log = get_logger(__name__)
 #: where checkpoints' deformation spaces are looked for, besides explicit paths
 REPO_TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
 _PASS_SPACE = "pass --space with the space file the model was trained with"
+#: how a prediction's mesh is made: the network's handles ("none", the paper's direct path), or the
+#: template's handles fitted to the network's segmentation (its labels, or its class probabilities)
+FIT_MODES = ("none", "labels", "probabilities")
 
 
 @dataclass
@@ -194,23 +200,51 @@ def _find_localiser(localiser, checkpoint: Path):
     return None
 
 
+def check_fit_mode(fit, model=None) -> str:
+    """``fit`` as one of :data:`FIT_MODES`; with ``model``, refuse a fit the model cannot feed.
+
+    Raises:
+        InputError: an unknown mode, or ``labels`` / ``probabilities`` with a model whose segmentation head
+            does not predict the structures (the paper's 1-channel occupancy head, or no head).
+    """
+    if fit is None:
+        fit = "none"
+    if fit not in FIT_MODES:
+        raise InputError(f"fit: expected one of {', '.join(FIT_MODES)}, got {fit!r}")
+    if fit != "none" and model is not None:
+        c = model.config
+        if not c.seg_head or int(c.seg_classes) < 2:
+            what = "no segmentation head" if not c.seg_head else f"a {c.seg_classes}-class (heart occupancy) head"
+            raise InputError(f"fit {fit!r}: the model has {what}, so it segments no structures to fit the "
+                             "template to; train it with model.seg_classes: 8 (background + the seven "
+                             "structures), or predict with fit 'none'")
+    return fit
+
+
 class Predictor:
     """A trained model plus its deformation space, ready to mesh images.
 
     Args:
         model: a :class:`~heartkit.nn.HeartDeformNet` (put in eval mode here).
         space: its :class:`~heartkit.space.DeformationSpace`.
+        localiser: the heart localiser for ``roi="auto"`` (or None).
+        fit: ``"none"`` (the paper's direct path: the network's handles), ``"labels"`` or ``"probabilities"``
+            (segment, then fit: the template's handles fitted to the network's own 8-class segmentation,
+            its argmax labels or its class probabilities, starting from the network's mesh; see
+            :func:`heartkit.space.fit.fit_handles`). With a fit, each prediction gets one more block,
+            the fitted mesh, and the network's last block stays the block before it.
     """
 
-    def __init__(self, model, space, localiser=None):
+    def __init__(self, model, space, localiser=None, fit: str = "none"):
         self.model = model.eval()
         self.space = space
         self.size = int(model.config.input_size)
         self.localiser = localiser
+        self.fit = check_fit_mode(fit, model)
         self._warned_no_localiser = False
 
     @classmethod
-    def from_checkpoint(cls, checkpoint, space=None, device=None, localiser="auto") -> "Predictor":
+    def from_checkpoint(cls, checkpoint, space=None, device=None, localiser="auto", fit: str = "none") -> "Predictor":
         """Load a checkpoint (a training checkpoint or a model checkpoint).
 
         Args:
@@ -221,7 +255,9 @@ class Predictor:
                 (:func:`build_default_space`, about a minute, then cached).
             localiser: the heart localiser for ``roi="auto"``: a path, ``None`` (none), or ``"auto"``:
                 ``localiser.pt`` next to the checkpoint, else the committed ``pretrained/localiser.pt``.
+            fit: ``"none"``, ``"labels"`` or ``"probabilities"`` (see :class:`Predictor`).
         """
+        fit = check_fit_mode(fit)
         from ..nn.model import HeartDeformNet
         from ..space import DeformationSpace
         from ..nn.checkpoint import read_checkpoint
@@ -250,7 +286,11 @@ class Predictor:
             model = HeartDeformNet.from_checkpoint(payload, space, device=device)
         except (FileFormatError, MismatchError) as e:  # their messages say "payload: ..."; name the file
             raise type(e)(f"{checkpoint}: {_one_line(str(e)).removeprefix('payload: ')}") from None
-        return cls(model, space, _find_localiser(localiser, checkpoint))
+        try:
+            check_fit_mode(fit, model)
+        except InputError as e:
+            raise InputError(f"{checkpoint}: {e}") from None
+        return cls(model, space, _find_localiser(localiser, checkpoint), fit)
 
     def set_handles(self, counts) -> None:
         """Use other handle sets of the space at inference (e.g. ``[75, 75, 75]``)."""
@@ -320,9 +360,15 @@ class Predictor:
         t0 = time.perf_counter()
         x = prep.tensor.to(self.model.device)
         with torch.no_grad():
-            out = self.model(x, with_seg=False)
+            out = self.model(x, with_seg=self.fit != "none")
             blocks = [{"S": b["S"][0].double().cpu().numpy(), "V": b["V"][0].double().cpu().numpy(), "count": b["count"]}
                       for b in out["blocks"]]
+            fit_info = None
+            if self.fit != "none":
+                t1 = time.perf_counter()
+                blocks.append(self._fit_block(out["seg"][0][0], prep.cube, blocks[-1]["V"]))
+                fit_info = {"mode": self.fit, "seconds": time.perf_counter() - t1,
+                            "residual_grid": blocks[-1]["residual"], "direct_block": len(blocks) - 1}
             onto_v = None
             if onto is not None:
                 W = onto_weights if onto_weights is not None else self.onto_weights(onto)
@@ -331,8 +377,33 @@ class Predictor:
                     c = blk["count"]
                     P = blk["S"][0, self.model.handles(b)].double().cpu().numpy()
                     onto_v.append(np.asarray(W[c]) @ P)
+                if fit_info is not None:  # the fitted block carries the same handles onto the other template
+                    fb = blocks[-1]
+                    onto_v.append(np.asarray(W[fb["count"]]) @ fb["P"] if fb["fitted"] else onto_v[-1])
         secs = time.perf_counter() - t0
-        return Prediction(blocks, prep.cube, self.space.template, secs, prep.name, onto_v, onto)
+        pred = Prediction(blocks, prep.cube, self.space.template, secs, prep.name, onto_v, onto)
+        if fit_info is not None:
+            pred.extra["fit"] = fit_info
+        return pred
+
+    def _fit_block(self, logits, cube: Cube, start) -> dict:
+        """The fitted block: the space's handles fitted to ``logits`` ``[C, N, N, N]`` (the cube's voxel frame),
+        from the network's mesh ``start`` ``(n, 3)`` (grid frame)."""
+        import torch
+
+        if self.fit == "labels":
+            targets = label_targets(logits.argmax(0).to(torch.uint8).cpu().numpy(), cube.affine, cube)
+        else:
+            targets = probability_targets(torch.softmax(logits.float(), 0).cpu().numpy(), cube.affine, cube)
+        missing = [r for r in np.unique(self.space.template.region) if r > 0 and r not in targets]
+        if missing:  # the network segmented no voxel of a structure: nothing to fit it to, keep the direct mesh
+            log.warning("fit %s: the segmentation has no %s; the direct prediction is kept",
+                        self.fit, ", ".join(STRUCTURES[int(r)] for r in missing))
+            V = start
+            return {"S": V, "V": V, "count": self.space.counts[-1], "fitted": False, "residual": float("nan")}
+        res = fit_handles(self.space, targets, start=start)
+        return {"S": res.vertices, "V": res.vertices, "count": res.count, "fitted": True, "residual": res.residual,
+                "P": res.handles}
 
     def predict_array(self, image, affine, modality: str | None = None, name: str = "image", onto: Template | None = None,
                       onto_weights=None, roi="auto") -> Prediction:

@@ -28,6 +28,7 @@ import numpy as np
 from .._log import fast_mode, get_logger
 from ..geometry import deformation_spread
 from ..errors import InputError, MismatchError
+from .offline import offline_trame
 
 log = get_logger(__name__)
 
@@ -468,6 +469,7 @@ class HandleExplorer:
         if self._panel is None:
             from .widgets import build_panel
 
+            offline_trame()
             p = self._ensure_plotter()
             self._enable_picking(p)
             self._viewer = p.show(jupyter_backend="trame", return_viewer=True)

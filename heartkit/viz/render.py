@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .offline import offline_trame
 
 # Off-screen rendering through EGL needs no X server; this also silences VTK's X warning.
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
@@ -195,6 +196,7 @@ def show(mesh_or_plotter, views=("anterior",), **kwargs):
     else:
         pl = structure_plotter(mesh_or_plotter, views=views, off_screen=not live, **kwargs)
     if live:
+        offline_trame()
         pv.set_jupyter_backend("trame")
         return pl.show(jupyter_backend="trame")
     img = np.asarray(pl.screenshot(return_img=True))[..., :3].astype(np.uint8)

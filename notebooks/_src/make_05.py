@@ -318,7 +318,8 @@ cells = [
     md(r"""
     **Tilt, bulge and bend a cap** ({M_CAPS_LOSS} and the next section). We look at one cap on its own (`cap_coplanarity`, `cap_orthogonality` of
     `heartkit.losses.caps`). First we flatten it (project its vertices onto its mean plane): coplanarity drops to 0.
-    From the flat cap: rotating it rigidly (a *tilt*) keeps it flat but its wall no longer meets it at a right angle;
+    From the flat cap: rotating it rigidly (a *tilt*, here by up to 60 degrees) keeps it flat, but its normal now
+    leans towards the wall's faces, so the wall no longer meets it at a right angle;
     pushing its centre out of the plane (a *bulge*) breaks coplanarity; flaring the wall ring next to it (a *bend*)
     breaks orthogonality.
     """),
@@ -338,7 +339,10 @@ cells = [
     wall_v = torch.as_tensor(np.setdiff1d(np.unique(template.faces[cap.wall.numpy()]), cap_v.numpy()))
     c0 = V0[cap_v].mean(0)
     n0 = face_normals(V0, F)[cap.faces].mean(0); n0 = n0 / n0.norm()
-    u = torch.linalg.svd(torch.eye(3) - torch.outer(n0, n0))[0][:, 0]      # a direction in the cap plane
+    # a direction in the cap plane, fixed by the geometry (not by a solver's sign choice): world x, or world y
+    # when the cap faces along x, with its component along the normal removed
+    ref = torch.eye(3)[0] if abs(float(n0[0])) < 0.9 else torch.eye(3)[1]
+    u = ref - (ref @ n0) * n0; u = u / u.norm()
     flat = V0.clone(); p = flat[cap_v] - c0; flat[cap_v] = p - (p @ n0)[:, None] * n0 + c0
     print(f"cap {cap.cap_id} (structure {cap.region}): template (dome) coplanarity/orthogonality = "
           "%.3f / %.3f; flattened = %.3f / %.3f" % (*cap_terms(V0, cap), *cap_terms(flat, cap)))
@@ -363,7 +367,7 @@ cells = [
 
 
     amounts = np.linspace(0, 1, 6)
-    changes = {"tilt": (tilt, 0.5), "bulge": (bulge, 0.03), "bend": (bend, 0.5)}
+    changes = {"tilt": (tilt, np.pi / 3), "bulge": (bulge, 0.03), "bend": (bend, 0.5)}   # tilt: up to 60 degrees
     fig, ax = plt.subplots(1, 3, figsize=(12, 3))
     for i, (name, (f, scale)) in enumerate(changes.items()):
         v = np.array([cap_terms(f(a * scale), cap) for a in amounts])

@@ -1,0 +1,258 @@
+"""Fit the template's handles to a target heart: ``P* = argmin_P  d(W P, target) + regulariser``.
+
+The network's direct path predicts handle positions from an image. The fit finds the handles that best
+carry the template onto a *given* heart: a surface (``truth.vtp``), a label map or per-class probabilities
+(for example the network's own segmentation). The fitted mesh keeps everything the template has: vertex
+correspondence, structures, caps and face ids. Used on the truth it measures the deformation space's
+*ceiling* (the best any network could do with these handles).
+
+Objective (every quantity in the **grid frame** of the target's cube; ``V = W P``, ``W`` the ``(n, c)``
+biharmonic coordinates, ``P`` the ``(c, 3)`` handles; structure by structure ``k``)::
+
+    E(P) = sum_k [ 1/|V_k| sum_{i in V_k} ||v_i - t(v_i)||^2  +  1/|T_k| sum_{t in T_k} ||v(t) - t||^2 ] * |V_k|
+           + smooth * ||L W (P - P0)||^2  +  prox * ||W (P - P_prev)||^2
+
+the two-sided (Chamfer) distance between the template's structure ``k`` and the target's points ``T_k``
+(``t(v)`` the nearest target point of vertex ``v``, ``v(t)`` the nearest vertex of target point ``t``),
+a membrane term on the displacement field (``L`` the template's uniform graph Laplacian) that keeps
+neighbouring handles from folding the surface, and a proximal term that damps each round.
+
+Solver (ICP): fix the nearest-point pairs, solve the quadratic for ``P``, repeat. The normal equations
+``W^T D W + smooth R + prox G`` (``D`` the per-vertex pair weights, ``G = W^T W``, ``R = (L W)^T L W``)
+are solved by conjugate gradients preconditioned with the Cholesky factor of ``(1 + prox) G + smooth R``,
+which is computed once per space and handle set and kept in memory, so one round costs two products with
+``W`` per CG step. A coarse handle set first and a fine one second (``counts=(75, 600)``) avoids the local
+minima a fine set meets far from the target.
+
+Written by hand rather than with a library registration (e.g. ``pycpd``) because the unknowns are the
+handles of a fixed linear basis, not a rigid, affine or free per-point motion.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import vertex_adjacency
+from ..labels import STRUCTURES
+
+__all__ = ["FitResult", "fit_handles", "chamfer_residual"]
+
+@dataclass
+class FitResult:
+    """The handles fitted to a target (grid frame of the target's cube).
+
+    Attributes:
+        count: the last handle set fitted.
+        handles: ``(count, 3)`` float64 handle positions.
+        vertices: ``(n, 3)`` float64 ``W handles``: the fitted template.
+        residual: RMS two-sided nearest-point distance over every structure, grid units.
+        residual_by_structure: structure label -> RMS two-sided distance, grid units.
+        history: per round ``(count, residual)``.
+        seconds: wall time of the fit (the one-off factorisation of a handle set included when it ran).
+        all_handles: handle count -> ``(c, 3)`` handles of each set in the schedule.
+    """
+
+    count: int
+    handles: np.ndarray
+    vertices: np.ndarray
+    residual: float
+    residual_by_structure: dict[int, float]
+    history: list = field(default_factory=list)
+    seconds: float = 0.0
+    all_handles: dict[int, np.ndarray] = field(default_factory=dict)
+
+
+def _check_targets(space, targets) -> dict[int, np.ndarray]:
+    if not isinstance(targets, dict) or not targets:
+        raise InputError("targets: expected {structure label: (m, 3) points in the grid frame}")
+    need = [int(r) for r in np.unique(space.template.region) if r > 0]
+    out = {}
+    for r in need:
+        pts = targets.get(r)
+        if pts is None or len(pts) == 0:
+            raise InputError(f"targets: the template has structure {r} ({STRUCTURES.get(r, '?')}) but the target "
+                             "has no points of it; a fit needs every structure of the template")
+        a = np.asarray(pts, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1] != 3 or not np.all(np.isfinite(a)):
+            raise InputError(f"targets[{r}] ({STRUCTURES.get(r, '?')}): expected finite (m, 3) points, "
+                             f"got shape {a.shape}")
+        out[r] = a
+    return out
+
+
+def _factor(space, count: int, smooth: float, prox: float):
+    """``(float32 W, R = (L W)^T L W, Cholesky factor of (1 + prox) G + smooth R)`` for one handle set, cached
+    on the space."""
+    import scipy.linalg as sla
+    import scipy.sparse as sp
+
+    cache = space.__dict__.setdefault("_fit_cache", {})
+    key = (int(count), float(smooth), float(prox))
+    if key not in cache:
+        W = space.weights[int(count)]
+        T = space.template
+        A = vertex_adjacency(T.faces, T.n_vertices)
+        deg = np.asarray(A.sum(axis=1)).ravel()
+        L = sp.diags(deg) - A
+        LW = np.asarray(L @ W)
+        G = W.T @ W
+        R = LW.T @ LW
+        M = (1.0 + prox) * G + smooth * R
+        M[np.diag_indices_from(M)] += 1e-10 * np.trace(M) / len(M)
+        # float32 W for the products: they read W twice per CG step and are memory-bound; float32 rounding
+        # (1e-7 of a grid unit) is far below the fit's millimetre scale
+        cache[key] = (np.ascontiguousarray(W, dtype=np.float32), R, sla.cho_factor(M, lower=True, check_finite=False))
+    return cache[key]
+
+
+def _start_handles(space, count: int, V) -> np.ndarray:
+    """``(c, 3)`` handles that put the ``count`` set at mesh ``V``: ``V`` at the handle vertices; for a space
+    moved onto another mesh (its handle ids name the source template's vertices) the least-squares
+    ``argmin ||W P - V||``."""
+    c = int(count)
+    if c in space.handle_points:
+        return np.linalg.lstsq(space.weights[c], V, rcond=None)[0]
+    return V[space.handles[c]].copy()
+
+
+def _pairs(V, region_ids, trees, targets):
+    """Per-vertex pair weights ``D (n,)`` and weighted target sums ``B (n, 3)`` of the two-sided distance."""
+    from scipy.spatial import cKDTree
+
+    n = len(V)
+    D = np.zeros(n)
+    B = np.zeros((n, 3))
+    res = {}
+    for r, ids in region_ids.items():
+        T = targets[r]
+        Vk = V[ids]
+        d_f, j = trees[r].query(Vk)                       # each vertex -> its nearest target point
+        D[ids] += 1.0
+        B[ids] += T[j]
+        d_b, i = cKDTree(Vk).query(T)                     # each target point -> its nearest vertex
+        w = len(ids) / len(T)                             # both directions weigh alike per structure
+        np.add.at(D, ids[i], w)
+        np.add.at(B, ids[i], w * T)
+        res[r] = float(np.sqrt(0.5 * (np.mean(d_f ** 2) + np.mean(d_b ** 2))))
+    return D, B, res
+
+
+def chamfer_residual(vertices, region, targets) -> dict[int, float]:
+    """RMS two-sided nearest-point distance per structure between a mesh's vertices and target points.
+
+    Args:
+        vertices: ``(n, 3)`` float, grid frame (or any frame ``targets`` share).
+        region: ``(n,)`` int structure label of each vertex.
+        targets: structure label -> ``(m, 3)`` points, same frame.
+    Returns:
+        structure label -> RMS distance (units of the frame); structures missing from either side are skipped.
+    """
+    from scipy.spatial import cKDTree
+
+    V = np.asarray(vertices, np.float64)
+    region = np.asarray(region)
+    out = {}
+    for r, T in targets.items():
+        ids = np.flatnonzero(region == r)
+        if len(ids) == 0 or len(T) == 0:
+            continue
+        d_f, _ = cKDTree(T).query(V[ids])
+        d_b, _ = cKDTree(V[ids]).query(T)
+        out[int(r)] = float(np.sqrt(0.5 * (np.mean(d_f ** 2) + np.mean(d_b ** 2))))
+    return out
+
+
+def _pcg(matvec, b, x0, cho, iters: int, tol: float):
+    """Preconditioned conjugate gradients on the three columns of ``b`` at once (``(c, 3)``)."""
+    import scipy.linalg as sla
+
+    x = x0.copy()
+    r = b - matvec(x)
+    z = sla.cho_solve(cho, r, check_finite=False)
+    p = z.copy()
+    rz = np.einsum("ij,ij->j", r, z)
+    b_norm = np.linalg.norm(b, axis=0) + 1e-30
+    for _ in range(iters):
+        Ap = matvec(p)
+        alpha = rz / np.maximum(np.einsum("ij,ij->j", p, Ap), 1e-300)
+        x += alpha * p
+        r -= alpha * Ap
+        if np.all(np.linalg.norm(r, axis=0) <= tol * b_norm):
+            break
+        z = sla.cho_solve(cho, r, check_finite=False)
+        rz_new = np.einsum("ij,ij->j", r, z)
+        p = z + (rz_new / np.maximum(rz, 1e-300)) * p
+        rz = rz_new
+    return x
+
+
+def fit_handles(space, targets, counts=None, start=None, rounds: int = 10, smooth: float = 0.02,
+                prox: float = 0.05, cg_iters: int = 25, tol: float = 1e-3) -> FitResult:
+    """Fit the space's handles to target points, structure by structure (grid frame throughout).
+
+    Args:
+        space: a :class:`~heartkit.space.DeformationSpace`.
+        targets: structure label -> ``(m, 3)`` float target points in the grid frame of the target's cube
+            (:mod:`heartkit.space.targets` makes them from a surface, a label map or probabilities). Every
+            structure of the template must be there.
+        counts: the handle sets to fit in turn (coarse to fine), e.g. ``(75, 600)`` or ``(600,)``; each
+            set starts from the previous set's mesh (its handle vertices' positions). Default: every set
+            of the space, smallest first.
+        start: ``(n, 3)`` float64 starting mesh in the same grid frame (e.g. the network's prediction);
+            default the template at rest. Its handle vertices give the first set's starting handles.
+        rounds: ICP rounds per handle set.
+        smooth: weight of the membrane term ``||L W (P - P0)||^2`` (``P0`` the set's starting handles),
+            relative to one vertex's squared distance.
+        prox: weight of the proximal term ``||W (P - P_prev)||^2`` per round (damping).
+        cg_iters, tol: conjugate-gradient iterations per round and relative residual to stop at.
+    Returns:
+        a :class:`FitResult`.
+    Raises:
+        InputError: a target without one of the template's structures (named), bad points, or a handle
+            count the space does not have.
+    """
+    from scipy.spatial import cKDTree
+
+    t0 = time.perf_counter()
+    tg = _check_targets(space, targets)
+    counts = sorted(space.counts) if counts is None else [int(c) for c in (counts if np.ndim(counts) else [counts])]
+    for c in counts:
+        if c not in space.weights:
+            raise InputError(f"counts: this space has handle sets {space.counts}, not {c}")
+    if rounds < 1:
+        raise InputError(f"rounds: expected at least 1, got {rounds}")
+    T = space.template
+    region_ids = {r: np.flatnonzero(T.region == r) for r in tg}
+    trees = {r: cKDTree(p) for r, p in tg.items()}
+    V = T.vertices.copy() if start is None else np.asarray(start, dtype=np.float64)
+    if V.shape != T.vertices.shape or not np.all(np.isfinite(V)):
+        raise InputError(f"start: expected finite ({T.n_vertices}, 3) vertices in the grid frame, got {V.shape}")
+    history, all_handles = [], {}
+    for c in counts:
+        W, R, cho = _factor(space, c, smooth, prox)
+        # starting handles: the current mesh at the handle vertices (W interpolates there, and reproduces
+        # the template exactly from its own handle positions: linear precision)
+        P0 = _start_handles(space, c, V)
+        P = P0.copy()
+        RP0 = smooth * (R @ P0)
+        for _ in range(rounds):
+            Vc = (W @ P.astype(np.float32)).astype(np.float64)
+            D, B, res = _pairs(Vc, region_ids, trees, tg)
+            history.append((c, float(np.sqrt(np.mean([v ** 2 for v in res.values()])))))
+            Dp = (D + prox).astype(np.float32)[:, None]
+
+            def matvec(X, W=W, R=R, Dp=Dp):
+                return (W.T @ (Dp * (W @ X.astype(np.float32)))).astype(np.float64) + smooth * (R @ X)
+
+            b = (W.T @ (B + prox * Vc).astype(np.float32)).astype(np.float64) + RP0
+            P = _pcg(matvec, b, P, cho, cg_iters, tol)
+        V = space.weights[c] @ P
+        all_handles[c] = P
+    res = chamfer_residual(V, T.region, tg)
+    total = float(np.sqrt(np.mean([v ** 2 for v in res.values()])))
+    history.append((counts[-1], total))
+    return FitResult(counts[-1], all_handles[counts[-1]], V, total, res, history, time.perf_counter() - t0, all_handles)

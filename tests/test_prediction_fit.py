@@ -1,0 +1,97 @@
+"""Segment, then fit: Predictor(fit=...) and ``heartkit predict --fit`` on a tiny 8-class model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import nibabel as nib
+import numpy as np
+import pytest
+import torch
+
+import _prediction_helpers as H
+import _training_helpers as T
+from heartkit.errors import InputError
+from heartkit.metrics.evaluate import evaluate_case
+from heartkit.prediction import Predictor
+from heartkit.prediction.predictor import check_fit_mode
+
+
+@pytest.fixture(scope="module")
+def fx(tmp_path_factory):
+    return H.trained(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def seg8(fx, tmp_path_factory):
+    """The tiny recipe with an 8-class head, trained for a few steps (its segmentation is poor: that is fine)."""
+    from heartkit.phantom.cohort import write_cohort
+    from heartkit.training import train
+
+    root = Path(tmp_path_factory.mktemp("seg8"))
+    run = root / "run"
+    run.mkdir()
+    (run / "space.npz").write_bytes(fx.space_path.read_bytes())
+    train_dir = write_cohort(root / "train", n=2, size=H.SIZE, seed=0, show_progress=False)
+    cfg = T.tiny_config(train_dir, None, run / "space.npz", epochs=2, max_steps=H.STEPS)
+    cfg["augment"]["enabled"] = False
+    cfg["model"]["handle_counts"] = list(H.HANDLES)
+    cfg["model"]["seg_head"] = True
+    cfg["model"]["seg_classes"] = 8
+    train(cfg, run)
+    return run / "best.pt"
+
+
+def test_fit_modes_are_checked(fx):
+    assert check_fit_mode(None) == "none" and check_fit_mode("labels") == "labels"
+    with pytest.raises(InputError, match="none, labels, probabilities"):
+        check_fit_mode("icp")
+    # the tiny model of the helpers has the paper's 1-channel occupancy head: nothing to fit to
+    with pytest.raises(InputError, match=r"1-class \(heart occupancy\) head.*seg_classes: 8"):
+        Predictor.from_checkpoint(fx.ckpt, fit="labels")
+
+
+def test_a_perfect_segmentation_is_fitted_better_than_the_direct_path(fx, seg8):
+    """Fed the truth's own labels as logits, the fitted block lands far closer to the truth than the
+    (barely trained) network's mesh, and keeps the template's vertex count, ids and caps."""
+    pred = Predictor.from_checkpoint(seg8, fit="labels")
+    direct = Predictor.from_checkpoint(seg8)
+    img = fx.case / "image.nii.gz"
+    p0 = direct.predict_file(img, roi="full")
+    lab_img = nib.load(fx.case / "label.nii.gz")
+    lab, aff = np.asarray(lab_img.dataobj), lab_img.affine
+    # the truth labels resampled onto the model's cube, as one-hot logits [8, N, N, N]
+    from heartkit.frames import voxel_to_world, world_to_voxel
+
+    cube = p0.cube
+    ijk = np.stack(np.meshgrid(*[np.arange(cube.size)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    src = np.rint(world_to_voxel(voxel_to_world(ijk, cube.affine), aff)).astype(int)
+    ok = np.all((src >= 0) & (src < np.array(lab.shape)), axis=1)
+    cl = np.zeros(len(ijk), np.int64)
+    cl[ok] = lab[tuple(src[ok].T)]
+    logits = torch.nn.functional.one_hot(torch.as_tensor(cl), 8).T.reshape(8, *[cube.size] * 3).float() * 10
+    blk = pred._fit_block(logits, cube, p0.blocks[-1]["V"])
+    assert blk["fitted"] and blk["V"].shape == p0.blocks[-1]["V"].shape
+    from heartkit.prediction.meshes import to_world_mesh
+
+    d_fit = evaluate_case(to_world_mesh(blk["V"], pred.space.template, cube), lab, aff, metrics=["dice"])["dice"]["WH"]
+    d_dir = evaluate_case(p0.mesh(-1, "V"), lab, aff, metrics=["dice"])["dice"]["WH"]
+    assert d_fit > d_dir + 0.1 and d_fit > 0.7, (d_fit, d_dir)
+
+
+def test_predict_cli_fit_writes_one_more_block(fx, seg8, tmp_path, capsys):
+    out = tmp_path / "pred"
+    rc, stdout, _ = H.cli(["predict", fx.case / "image.nii.gz", "--checkpoint", seg8, "--out", out, "--roi", "full",
+                           "--fit", "probabilities"], capsys)
+    assert rc == 0 and "network and fit" in stdout
+    n_blocks = len(H.HANDLES)
+    assert (out / f"mesh_block{n_blocks + 1}.vtp").exists() and not (out / f"mesh_block{n_blocks + 2}.vtp").exists()
+    from heartkit.io import read_mesh
+
+    a, b = read_mesh(out / f"mesh_block{n_blocks}.vtp"), read_mesh(out / f"mesh_block{n_blocks + 1}.vtp")
+    assert a.n_points == b.n_points
+    for k in ("RegionId", "Face_ID", "Side_ID"):
+        np.testing.assert_array_equal(np.asarray(a.cell_data[k]), np.asarray(b.cell_data[k]))
+    rc, _, err = H.cli(["predict", fx.case / "image.nii.gz", "--checkpoint", fx.ckpt, "--out", tmp_path / "p2",
+                        "--fit", "labels"], capsys)
+    assert rc == 2 and "seg_classes: 8" in err and not (tmp_path / "p2").exists()

@@ -1,0 +1,114 @@
+"""fit_handles: the template's handles fitted to a target (a surface, a label map, probabilities)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _space_meshes import icosphere, two_sphere_template
+from heartkit.errors import InputError
+from heartkit.frames import Cube
+from heartkit.space.fit import chamfer_residual, fit_handles
+from heartkit.space.targets import label_targets, probability_targets
+
+SMALL = dict(max_volume=0.004, resolution=40, union_vertices=800)
+
+
+@pytest.fixture(scope="module")
+def space():
+    from heartkit.space import build_space
+
+    return build_space(two_sphere_template(), (8, 40), k=2, **SMALL)
+
+
+def _targets_of(V, region):
+    return {r: V[region == r] for r in (1, 2)}
+
+
+def test_fit_recovers_a_mesh_the_space_can_represent(space):
+    """A target that is W P* for known handles P* is fitted to within a small fraction of its size."""
+    t = space.template
+    rng = np.random.default_rng(0)
+    P = space.control_points(40)
+    # a smooth change: scale each sphere differently, shift, and a gentle bend
+    Pt = P * np.array([1.15, 0.9, 1.05]) + np.array([0.03, -0.02, 0.01]) + 0.05 * np.sin(2 * P[:, [1, 2, 0]])
+    Vt = space.deform(Pt, 40)
+    dense = {r: np.vstack([Vt[t.region == r], rng.normal(0, 1e-4, (0, 3))]) for r in (1, 2)}
+    before = chamfer_residual(t.vertices, t.region, dense)
+    fit = fit_handles(space, dense, counts=(8, 40), rounds=15, smooth=1e-3)
+    after = fit.residual_by_structure
+    size = float(np.linalg.norm(np.ptp(t.vertices, axis=0)))
+    for r in (1, 2):
+        assert after[r] < 0.2 * before[r], (r, before[r], after[r])
+        assert after[r] < 0.01 * size
+    assert fit.count == 40 and fit.handles.shape == (40, 3) and fit.vertices.shape == t.vertices.shape
+    np.testing.assert_allclose(fit.vertices, space.deform(fit.handles, 40), atol=1e-9)
+    assert set(fit.all_handles) == {8, 40}
+    # the residual is the RMS of the per-structure residuals, and it fell round by round
+    assert fit.residual == pytest.approx(np.sqrt(np.mean([after[1] ** 2, after[2] ** 2])))
+    assert fit.history[-1][1] < fit.history[0][1]
+
+
+def test_fit_of_the_template_itself_stays_put(space):
+    """Fitted to its own vertices, the template does not move (a fixed point of the objective)."""
+    t = space.template
+    fit = fit_handles(space, _targets_of(t.vertices, t.region), counts=(40,), rounds=3)
+    size = float(np.linalg.norm(np.ptp(t.vertices, axis=0)))
+    assert np.abs(fit.vertices - t.vertices).max() < 2e-3 * size
+
+
+def test_fit_to_a_label_map_and_to_probabilities(space):
+    """Two balls drawn as labels (and as soft probabilities) in a 48^3 cube: the fit lands on them."""
+    cube = Cube((0.0, 0.0, 0.0), 100.0, 48)  # grid units: 1 = 50 mm
+    ijk = np.stack(np.meshgrid(*[np.arange(48)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    g = (ijk * cube.spacing + np.asarray(cube.center) - cube.extent / 2) / (cube.extent / 2)
+    c1, r1, c2, r2 = np.array([-0.15, 0.0, 0.0]), 0.42, np.array([0.25, 0.05, 0.0]), 0.33
+    d1, d2 = np.linalg.norm(g - c1, axis=1), np.linalg.norm(g - c2, axis=1)
+    lab = np.zeros(len(g), np.uint8)
+    lab[d1 < r1] = 1
+    lab[(d2 < r2) & (lab == 0)] = 2
+    lab = lab.reshape(48, 48, 48)
+    sdf1, sdf2 = (r1 - d1) / 0.03, (r2 - d2) / 0.03
+    e = np.stack([np.zeros_like(sdf1), sdf1, sdf2])
+    prob = (np.exp(e - e.max(0)) / np.exp(e - e.max(0)).sum(0)).reshape(3, 48, 48, 48)
+    for tg in (label_targets(lab, cube.affine, cube), probability_targets(prob, cube.affine, cube)):
+        fit = fit_handles(space, tg, counts=(8, 40), rounds=12)
+        V, reg = fit.vertices, space.template.region
+        # radius of each fitted sphere about its true centre: within 1.5 voxels (0.06 grid units) of the truth
+        rad1 = np.linalg.norm(V[reg == 1] - c1, axis=1)
+        far = np.linalg.norm(V[reg == 1] - c2, axis=1) > r2 + 0.05   # sphere 1 away from the overlap
+        assert abs(np.median(rad1[far]) - r1) < 0.06
+        rad2 = np.linalg.norm(V[reg == 2] - c2, axis=1)
+        assert abs(np.median(rad2) - r2) < 0.08
+        assert fit.residual < 0.05
+
+
+def test_fit_refuses_a_target_without_a_structure(space):
+    t = space.template
+    with pytest.raises(InputError, match=r"structure 2 \(LA\)"):
+        fit_handles(space, {1: t.vertices[t.region == 1]})
+    with pytest.raises(InputError, match="targets"):
+        fit_handles(space, {})
+    with pytest.raises(InputError, match="finite"):
+        fit_handles(space, {1: t.vertices[t.region == 1], 2: np.full((5, 3), np.nan)})
+    with pytest.raises(InputError, match="handle sets"):
+        fit_handles(space, _targets_of(t.vertices, t.region), counts=(600,))
+    with pytest.raises(InputError, match="start"):
+        fit_handles(space, _targets_of(t.vertices, t.region), counts=(40,), start=np.zeros((3, 3)))
+
+
+def test_chamfer_residual_of_a_known_offset():
+    """Two concentric spheres of radius 1 and 1.1: the two-sided RMS distance is about 0.1."""
+    V, _ = icosphere(1.0, nsub=4)
+    T, _ = icosphere(1.1, nsub=4)
+    r = chamfer_residual(V, np.ones(len(V), int), {1: T})
+    assert r[1] == pytest.approx(0.1, abs=0.01)
+
+
+def test_probability_targets_refuses_bad_input():
+    cube = Cube((0.0, 0.0, 0.0), 100.0, 16)
+    with pytest.raises(InputError, match="C >= 2"):
+        probability_targets(np.zeros((16, 16, 16)), cube.affine, cube)
+    p = np.zeros((2, 16, 16, 16)); p[0, 0, 0, 0] = np.nan
+    with pytest.raises(InputError, match="NaN"):
+        probability_targets(p, cube.affine, cube)
