@@ -10,7 +10,10 @@ Reported, into ``OUT/selection.json`` and the log:
 * ``val_dice_wh``: the best epoch's whole-heart Dice of the last block's S (the checkpoint the
   demo keeps), and ``steps``: optimiser steps taken in the budget;
 * ``lv_volume_rel_error`` and ``ef_abs_error_pts`` over the two validation series (mean over
-  phases / series), and ``self_intersect_pct`` of those predictions, from ``best.pt``.
+  phases / series), and ``self_intersect_pct`` of those predictions, from ``best.pt``;
+* with ``--fit none labels probabilities`` (a model with an 8-class head), ``paths[mode]``: the same
+  4D numbers and the whole-heart Dice against each validation label map, for the direct path and
+  for the template fitted to the network's segmentation (docs/method.md §8.4).
 
     .venv/bin/python scripts/select_on_val.py --out runs/select/base --minutes 30 --set train.max_steps=185 \\
         [--set loss.bbox_mask=false --set loss.consistency=5.0 ...]
@@ -36,13 +39,31 @@ from pathlib import Path
 import numpy as np
 
 
-def _val_motion(checkpoint: Path, space, series_root: Path) -> dict:
+def _val_static(checkpoint: Path, space, case_roots, fit: str) -> dict:
+    """Whole-heart Dice (against each validation subject's label map) of the default mesh of ``fit``."""
+    from heartkit.metrics.evaluate import evaluate_case
+    from heartkit.io import read_nifti
+    from heartkit.prediction import Predictor
+
+    pred = Predictor.from_checkpoint(checkpoint, space=space, fit=fit)
+    dice, secs = [], []
+    for root in case_roots:
+        for c in sorted(p for p in root.iterdir() if (p / "image.nii.gz").exists()):
+            p = pred.predict_file(c / "image.nii.gz")
+            lab, aff = read_nifti(c / "label.nii.gz")
+            dice.append(evaluate_case(p.mesh(-1, "S"), lab, aff, metrics=["dice"])["dice"]["WH"])
+            secs.append(p.seconds)
+    return {"val_dice_wh_label_map": float(np.mean(dice)), "n_cases": len(dice),
+            "seconds_per_volume_static": float(np.median(secs))}
+
+
+def _val_motion(checkpoint: Path, space, series_root: Path, fit: str = "none") -> dict:
     from heartkit.metrics.intersection import self_intersection_pct
     from heartkit.metrics.motion import ejection_fraction, mesh_volumes_ml, truth_volumes_ml
     from heartkit.metrics.surface import as_surface
     from heartkit.prediction import Predictor
 
-    pred = Predictor.from_checkpoint(checkpoint, space=space)
+    pred = Predictor.from_checkpoint(checkpoint, space=space, fit=fit)
     rel, ef, si, secs = [], [], [], []
     for series in sorted(p for p in series_root.iterdir() if (p / "phase_00").is_dir()):
         preds = list(pred.predict_series(series))
@@ -76,6 +97,9 @@ def main(argv=None) -> int:
     ap.add_argument("--eval-only", action="store_true", help="score OUT/best.pt again without training")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="a training-config override on top of the demo's (repeatable)")
+    ap.add_argument("--fit", nargs="+", default=[], choices=["none", "labels", "probabilities"],
+                    help="also score these prediction paths on validation (a model with an 8-class head): "
+                         "Dice against the label maps and the 4D numbers, under results['paths'][mode]")
     args = ap.parse_args(argv)
     log = get_logger("heartkit.select")
 
@@ -99,6 +123,13 @@ def main(argv=None) -> int:
            "epochs": len(rows), "val_dice_wh": dice[best], "best_epoch": best + 1,
            "val_dice_wh_last": dice[-1], "train_minutes_wall": minutes}
     res.update(_val_motion(args.out / "best.pt", space, cohorts["val_4d"]))
+    if args.fit:
+        res["paths"] = {}
+        for mode in args.fit:
+            r = _val_static(args.out / "best.pt", space, [cohorts["val_ct"], cohorts["val_mr"]], mode)
+            r.update(_val_motion(args.out / "best.pt", space, cohorts["val_4d"], mode))
+            res["paths"][mode] = r
+            log.info("path %s: %s", mode, json.dumps(r))
     atomic_write_json(args.out / "selection.json", res)
     log.info("selection %s: %s", args.out, json.dumps(res))
     print(json.dumps(res))  # the script's result, for a shell pipeline

@@ -67,8 +67,16 @@ def test_demo_fast(tmp_path, capsys):
         for k in seeds:
             assert k == t or not (seeds[t] & seeds[k]), (t, k)
 
+    # the space's ceiling on the validation split: handles fitted to the truth, coarse set then both sets;
+    # fitted to the true surface the template overlaps the heart far better than a barely trained model
+    ce = m["ceiling"]
+    assert ce["split"] == "validation" and list(ce["schedules"]) == ["75", "75+600"]
+    for r in ce["schedules"].values():
+        assert r["n_cases"] == plan.val_ct + plan.val_mr and r["n_series"] == plan.val_4d
+        assert r["dice_wh"] > max(0.75, m["ct"]["dice_s"]["WH"]) and math.isfinite(r["ef_abs_error_pts"])
+
     report = (out / "report.md").read_text()
-    assert "EF error" in report
+    assert "EF error" in report and "ceiling" in report
     figs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
     assert len(figs) >= 6, figs  # loss curve, contours and renders of a CT and an MR case, volume curves
     for f in figs:

@@ -95,3 +95,37 @@ def test_predict_cli_fit_writes_one_more_block(fx, seg8, tmp_path, capsys):
     rc, _, err = H.cli(["predict", fx.case / "image.nii.gz", "--checkpoint", fx.ckpt, "--out", tmp_path / "p2",
                         "--fit", "labels"], capsys)
     assert rc == 2 and "seg_classes: 8" in err and not (tmp_path / "p2").exists()
+
+
+def test_fit_cli_on_labels_and_its_refusals(fx, tmp_path, capsys):
+    """``heartkit fit`` on a label map writes the fitted template; a map without the LA is refused, naming it."""
+    import json
+
+    lab = fx.case / "label.nii.gz"
+    rc, stdout, err = H.cli(["fit", lab, "--out", tmp_path / "fit", "--space", fx.space_path], capsys)
+    assert rc == 0, err
+    info = json.loads((tmp_path / "fit" / "fit.json").read_text())
+    assert info["kind"] == "labels" and info["counts"] == list(H.COUNTS) and info["residual_mm"] > 0
+    with np.load(tmp_path / "fit" / "handles.npz") as z:
+        assert {f"handles_{c}" for c in H.COUNTS} <= set(z.files) and z[f"handles_{H.COUNTS[-1]}"].shape == (H.COUNTS[-1], 3)
+    from heartkit.io import read_mesh
+
+    m = read_mesh(tmp_path / "fit" / "mesh.vtp")
+    assert m.n_points == fx.template.n_vertices and m.field_data["heartkit_frame"][0] == "world"
+    # the same labels without the left atrium (2): refused, naming the file and the structure; nothing written
+    img = nib.load(lab)
+    a = np.asarray(img.dataobj).copy()
+    a[a == 2] = 0
+    nola = tmp_path / "no_la.nii.gz"
+    nib.save(nib.Nifti1Image(a, img.affine), nola)
+    rc, _, err = H.cli(["fit", nola, "--out", tmp_path / "fit2", "--space", fx.space_path], capsys)
+    assert rc == 2 and str(nola) in err and "structure 2 (LA)" in err and not (tmp_path / "fit2").exists()
+    # an existing --out is refused unless --overwrite
+    rc, _, err = H.cli(["fit", lab, "--out", tmp_path / "fit", "--space", fx.space_path], capsys)
+    assert rc == 2 and "--overwrite" in err
+    # a surface with no label map beside it needs --reference
+    (tmp_path / "alone").mkdir()
+    (tmp_path / "alone" / "truth.vtp").write_bytes((fx.case / "truth.vtp").read_bytes())
+    rc, _, err = H.cli(["fit", tmp_path / "alone" / "truth.vtp", "--out", tmp_path / "fit3", "--space", fx.space_path],
+                       capsys)
+    assert rc == 2 and "--reference" in err

@@ -117,7 +117,7 @@ def test_pretrained_readme_command_on_a_fresh_clone(first_run, cache):
     print(f"fresh clone: predict with the space build {secs:.1f} s")
 
 
-def documented_commands(readme: Path, verbs=("predict", "evaluate")) -> list[list[str]]:
+def documented_commands(readme: Path, verbs=("predict", "evaluate", "fit")) -> list[list[str]]:
     """``heartkit predict`` / ``evaluate`` lines of ``readme``, in order, ``[optional]`` parts dropped.
 
     All of those of the code block that uses the committed model on ``data_synthetic/``, then the
@@ -141,6 +141,7 @@ def test_readme_commands_then_find_the_space_in_the_cache(first_run, cache, tmp_
     cmds = documented_commands(ROOT / "README.md")
     lines = [" ".join(c[1:3]) for c in cmds]
     assert "predict data_synthetic/ct4d/case_000" in lines and "evaluate --pred" in lines, lines
+    assert "fit data_synthetic/ct/case_000/truth.vtp" in lines, lines
     cwd = workdir(tmp_path / "clone")
     (cached,) = cache.rglob("*.npz")
     for argv in cmds:
@@ -168,6 +169,12 @@ def test_readme_commands_then_find_the_space_in_the_cache(first_run, cache, tmp_
         assert len(r["volumes_ml"]["pred"]["LV"]) == n and ef["truth"] > ef["pred"] > 0.1, r  # it contracts, too little
         assert ef["abs_error_pts"] == pytest.approx(100 * abs(ef["pred"] - ef["truth"])), r
     assert list((cwd / "eval4d").glob("motion_*.png")) and (cwd / "eval4d" / "motion_volumes.csv").exists()
+    # the fit: the template's handles on the phantom's true surface, far closer than any trained model
+    fit = json.loads((cwd / "fit" / "fit.json").read_text())
+    assert fit["kind"] == "surface" and fit["counts"] == [75, 600] and fit["residual_mm"] < 3.0, fit
+    assert set(fit["residual_mm_by_structure"]) == {"Myo", "LA", "LV", "RA", "RV", "Ao", "PA"}
+    recorded = json.loads((PRE / "metrics.json").read_text())["data_synthetic"]["ct/case_000"]
+    assert wh_dice_of_written(cwd / "fit" / "mesh.vtp") > max(0.9, recorded)
 
 
 def test_space_file_hash_matches_the_loaded_space(first_run, cache):

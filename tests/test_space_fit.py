@@ -8,7 +8,7 @@ import pytest
 from _space_meshes import icosphere, two_sphere_template
 from heartkit.errors import InputError
 from heartkit.frames import Cube
-from heartkit.space.fit import chamfer_residual, fit_handles
+from heartkit.space.fit import chamfer_residual, fit_handles, fit_series, periodic_lowpass
 from heartkit.space.targets import label_targets, probability_targets
 
 SMALL = dict(max_volume=0.004, resolution=40, union_vertices=800)
@@ -112,3 +112,35 @@ def test_probability_targets_refuses_bad_input():
     p = np.zeros((2, 16, 16, 16)); p[0, 0, 0, 0] = np.nan
     with pytest.raises(InputError, match="NaN"):
         probability_targets(p, cube.affine, cube)
+
+
+def test_periodic_lowpass_keeps_low_harmonics_and_drops_high():
+    t = np.arange(10) / 10
+    slow = np.cos(2 * np.pi * t)[:, None]
+    fast = 0.3 * np.cos(2 * np.pi * 4 * t)[:, None]
+    np.testing.assert_allclose(periodic_lowpass(slow + fast + 2.0, 2), slow + 2.0, atol=1e-12)
+    np.testing.assert_allclose(periodic_lowpass(slow + fast, 5), slow + fast, atol=1e-12)
+
+
+def test_fit_series_with_a_temporal_prior_smooths_noisy_phases(space):
+    """Targets that beat smoothly, each phase corrupted by its own jitter: the temporal pull brings the
+    fitted cycle closer to the clean one than independent fits, and keeps one template throughout."""
+    t = space.template
+    P = space.control_points(40)
+    rng = np.random.default_rng(1)
+    phases = 6
+    clean, noisy = [], []
+    for k in range(phases):
+        s = 1.0 + 0.12 * np.cos(2 * np.pi * k / phases)
+        Vk = space.deform(P * s, 40)
+        clean.append(Vk)
+        jitter = space.deform(P + rng.normal(0, 0.02, P.shape), 40) - t.vertices  # a smooth random warp
+        noisy.append({r: (Vk + jitter)[t.region == r] for r in (1, 2)})
+    ind = fit_series(space, noisy, counts=(40,), rounds=6)
+    tem = fit_series(space, noisy, counts=(40,), rounds=6, temporal=2.0, harmonics=1)
+    err = lambda fits: np.mean([np.sqrt(np.mean((f.vertices - c) ** 2)) for f, c in zip(fits, clean)])  # noqa: E731
+    assert len(tem) == phases and all(f.vertices.shape == t.vertices.shape for f in tem)
+    # measured 0.0112 against 0.0139 (0.81); 0.9 leaves room for another machine's rounding in the ICP pairs
+    assert err(tem) < 0.9 * err(ind), (err(tem), err(ind))
+    with pytest.raises(InputError, match="temporal"):
+        fit_series(space, noisy, counts=(40,), temporal=-1)

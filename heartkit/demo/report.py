@@ -165,3 +165,19 @@ def report_md(out: Path, m: dict, ev: dict, figs: dict, plan: DemoPlan, summary:
     for split, e in ev.items():
         L += [f"## Metric tables: {split}", "", summary_table(e["rows"]).replace("# Evaluation summary", "").strip(), ""]
     return "\n".join(L) + "\n"
+
+
+def ceiling_section(m: dict) -> str:
+    """The space's ceiling (``m["ceiling"]``) as a markdown table, or ``""``."""
+    c = m.get("ceiling")
+    if not c:
+        return ""
+    L = ["", "## The deformation space's ceiling (validation split)", "",
+         "The template's handles fitted to each validation subject's true surface (no network): the best any "
+         "network could reach with these handles.", "",
+         "| handles | WH Dice (%) | WH HD (mm) | fit residual (mm) | LV volume error (%) | EF error (pts) |",
+         "|---|---|---|---|---|---|"]
+    for key, r in c["schedules"].items():
+        L.append(f"| {key} | {100 * r['dice_wh']:.1f} | {r['hd_wh']:.1f} | {r['residual_mm']:.2f} | "
+                 f"{100 * r['lv_volume_rel_error']:.1f} | {r['ef_abs_error_pts']:.1f} |")
+    return "\n".join(L) + "\n"

@@ -10,9 +10,9 @@ import numpy as np
 
 from .._log import fast_mode, get_logger
 from .plan import SPLITS, DemoPlan
-from .report import metrics_json, motion_json, motion_section, report_md, roi_section, figures
-from .stages import (demo_space, evaluate_motion, evaluate_roi, evaluate_static, make_cohorts, predict_tests,
-                     template_reference, train_model)
+from .report import ceiling_section, metrics_json, motion_json, motion_section, report_md, roi_section, figures
+from .stages import (demo_space, evaluate_ceiling, evaluate_motion, evaluate_roi, evaluate_static, make_cohorts,
+                     predict_tests, template_reference, train_model)
 
 log = get_logger(__name__)
 
@@ -53,11 +53,14 @@ def run_demo(out="runs/demo", plan: DemoPlan | None = None, fresh: bool = False,
     roi = evaluate_roi(plan, out / "train" / "best.pt", space, out / "figures")
     if roi is not None:
         m["roi"] = roi
+    ceiling = evaluate_ceiling(cohorts, space)
+    if ceiling is not None:
+        m["ceiling"] = ceiling
     m["demo_seconds"] = time.perf_counter() - t0
     m["reused_stages"] = reused  # stages found done in --out (their time is not in demo_seconds)
     atomic_write_json(out / "metrics.json", m)
     atomic_write_bytes(out / "report.md", (report_md(out, m, ev, figs, plan, summary) + motion_section(out, motion)
-                                                 + roi_section(m)).encode())
+                                                 + roi_section(m) + ceiling_section(m)).encode())
     if export:
         export_pretrained(out, Path(export), m)
     return m

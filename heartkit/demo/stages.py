@@ -211,6 +211,21 @@ def evaluate_motion(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict | Non
     return {"results": res, "summary": summarize_series(res), "figures": [p for p in paths if p.suffix == ".png"]}
 
 
+def evaluate_ceiling(cohorts: dict, space) -> dict | None:
+    """The space's ceiling on the validation split: handles fitted to the truth, scored like predictions
+    (:func:`heartkit.metrics.ceiling.space_ceiling`; each schedule of the space's handle sets, coarse first)."""
+    from ..metrics.ceiling import space_ceiling
+
+    cases = [c for split in ("val_ct", "val_mr") if split in cohorts
+             for c in sorted(cohorts[split].iterdir()) if (c / "truth.vtp").exists()]
+    series = sorted(p for p in cohorts["val_4d"].iterdir() if (p / "phase_00").is_dir()) if "val_4d" in cohorts else []
+    if not cases and not series:
+        return None
+    counts = sorted(space.counts)
+    schedules = [tuple(counts[:1])] + ([tuple(counts)] if len(counts) > 1 else [])
+    return {"split": "validation", "truth": "truth.vtp", "schedules": space_ceiling(space, cases, series, schedules)}
+
+
 def template_reference(space) -> dict:
     """The template's own cap coplanarity / cap-wall orthogonality (world mm), for comparison."""
     from ..metrics.caps import cap_coplanarity, cap_wall_orthogonality

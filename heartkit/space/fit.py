@@ -39,7 +39,7 @@ from ..errors import InputError
 from ..geometry import vertex_adjacency
 from ..labels import STRUCTURES
 
-__all__ = ["FitResult", "fit_handles", "chamfer_residual"]
+__all__ = ["FitResult", "fit_handles", "fit_series", "periodic_lowpass", "chamfer_residual"]
 
 @dataclass
 class FitResult:
@@ -190,7 +190,46 @@ def _pcg(matvec, b, x0, cho, iters: int, tol: float):
     return x
 
 
-def fit_handles(space, targets, counts=None, start=None, rounds: int = 10, smooth: float = 0.02,
+def _round(W, R, cho, P, anchor, region_ids, trees, targets, smooth, prox, cg_iters, tol,
+           temporal: float = 0.0, P_time=None):
+    """One ICP round: pair, then solve the quadratic for ``P`` (``(c, 3)``); returns ``(P, residuals)``.
+
+    ``temporal > 0`` adds ``temporal * ||W (P - P_time)||^2``, a pull towards the phase's point of a
+    smoothed trajectory (:func:`fit_series`)."""
+    Vc = (W @ P.astype(np.float32)).astype(np.float64)
+    D, B, res = _pairs(Vc, region_ids, trees, targets)
+    Dp = (D + prox + temporal).astype(np.float32)[:, None]
+
+    def matvec(X):
+        return (W.T @ (Dp * (W @ X.astype(np.float32)))).astype(np.float64) + smooth * (R @ X)
+
+    rhs = B + prox * Vc
+    if temporal:
+        rhs = rhs + temporal * (W @ P_time.astype(np.float32)).astype(np.float64)
+    b = (W.T @ rhs.astype(np.float32)).astype(np.float64) + anchor
+    return _pcg(matvec, b, P, cho, cg_iters, tol), res
+
+
+def _setup(space, targets, counts, rounds, start):
+    from scipy.spatial import cKDTree
+
+    tg = _check_targets(space, targets)
+    counts = sorted(space.counts) if counts is None else [int(c) for c in (counts if np.ndim(counts) else [counts])]
+    for c in counts:
+        if c not in space.weights:
+            raise InputError(f"counts: this space has handle sets {space.counts}, not {c}")
+    if rounds < 1:
+        raise InputError(f"rounds: expected at least 1, got {rounds}")
+    T = space.template
+    V = T.vertices.copy() if start is None else np.asarray(start, dtype=np.float64)
+    if V.shape != T.vertices.shape or not np.all(np.isfinite(V)):
+        raise InputError(f"start: expected finite ({T.n_vertices}, 3) vertices in the grid frame, got {V.shape}")
+    region_ids = {r: np.flatnonzero(T.region == r) for r in tg}
+    trees = {r: cKDTree(p) for r, p in tg.items()}
+    return tg, counts, V, region_ids, trees
+
+
+def fit_handles(space, targets, counts=None, start=None, rounds: int = 6, smooth: float = 0.02,
                 prox: float = 0.05, cg_iters: int = 25, tol: float = 1e-3) -> FitResult:
     """Fit the space's handles to target points, structure by structure (grid frame throughout).
 
@@ -215,44 +254,90 @@ def fit_handles(space, targets, counts=None, start=None, rounds: int = 10, smoot
         InputError: a target without one of the template's structures (named), bad points, or a handle
             count the space does not have.
     """
-    from scipy.spatial import cKDTree
-
     t0 = time.perf_counter()
-    tg = _check_targets(space, targets)
-    counts = sorted(space.counts) if counts is None else [int(c) for c in (counts if np.ndim(counts) else [counts])]
-    for c in counts:
-        if c not in space.weights:
-            raise InputError(f"counts: this space has handle sets {space.counts}, not {c}")
-    if rounds < 1:
-        raise InputError(f"rounds: expected at least 1, got {rounds}")
-    T = space.template
-    region_ids = {r: np.flatnonzero(T.region == r) for r in tg}
-    trees = {r: cKDTree(p) for r, p in tg.items()}
-    V = T.vertices.copy() if start is None else np.asarray(start, dtype=np.float64)
-    if V.shape != T.vertices.shape or not np.all(np.isfinite(V)):
-        raise InputError(f"start: expected finite ({T.n_vertices}, 3) vertices in the grid frame, got {V.shape}")
+    tg, counts, V, region_ids, trees = _setup(space, targets, counts, rounds, start)
     history, all_handles = [], {}
     for c in counts:
         W, R, cho = _factor(space, c, smooth, prox)
         # starting handles: the current mesh at the handle vertices (W interpolates there, and reproduces
         # the template exactly from its own handle positions: linear precision)
-        P0 = _start_handles(space, c, V)
-        P = P0.copy()
-        RP0 = smooth * (R @ P0)
+        P = _start_handles(space, c, V)
+        anchor = smooth * (R @ P)
         for _ in range(rounds):
-            Vc = (W @ P.astype(np.float32)).astype(np.float64)
-            D, B, res = _pairs(Vc, region_ids, trees, tg)
+            P, res = _round(W, R, cho, P, anchor, region_ids, trees, tg, smooth, prox, cg_iters, tol)
             history.append((c, float(np.sqrt(np.mean([v ** 2 for v in res.values()])))))
-            Dp = (D + prox).astype(np.float32)[:, None]
-
-            def matvec(X, W=W, R=R, Dp=Dp):
-                return (W.T @ (Dp * (W @ X.astype(np.float32)))).astype(np.float64) + smooth * (R @ X)
-
-            b = (W.T @ (B + prox * Vc).astype(np.float32)).astype(np.float64) + RP0
-            P = _pcg(matvec, b, P, cho, cg_iters, tol)
         V = space.weights[c] @ P
         all_handles[c] = P
-    res = chamfer_residual(V, T.region, tg)
+    res = chamfer_residual(V, space.template.region, tg)
     total = float(np.sqrt(np.mean([v ** 2 for v in res.values()])))
     history.append((counts[-1], total))
     return FitResult(counts[-1], all_handles[counts[-1]], V, total, res, history, time.perf_counter() - t0, all_handles)
+
+
+def periodic_lowpass(P, harmonics: int) -> np.ndarray:
+    """Keep the mean and the first ``harmonics`` Fourier harmonics of a periodic trajectory.
+
+    Args:
+        P: ``(T, ...)`` float, one row per phase of one cardiac cycle (phase T wraps to phase 0).
+        harmonics: harmonics kept; ``>= T // 2`` returns ``P`` unchanged.
+    Returns:
+        ``(T, ...)`` float64, the smoothed trajectory.
+    """
+    P = np.asarray(P, np.float64)
+    F = np.fft.rfft(P, axis=0)
+    F[int(harmonics) + 1:] = 0
+    return np.fft.irfft(F, n=len(P), axis=0)
+
+
+def fit_series(space, targets_by_phase, counts=None, starts=None, rounds: int = 6, temporal: float = 0.0,
+               harmonics: int = 3, smooth: float = 0.02, prox: float = 0.05, cg_iters: int = 25,
+               tol: float = 1e-3) -> list[FitResult]:
+    """Fit every phase of one cardiac cycle, with the same template, optionally smooth in time.
+
+    Each phase is fitted as :func:`fit_handles` does. With ``temporal > 0`` the last handle set is then
+    refined for ``rounds`` more rounds per phase, each round pulling phase ``t``'s mesh towards its point of
+    the periodic low-pass trajectory (:func:`periodic_lowpass` of every phase's handles, ``harmonics``
+    kept): ``+ temporal * ||W (P_t - Pbar_t)||^2``. The cycle is treated as periodic (the last phase is
+    followed by the first).
+
+    Args:
+        space: the :class:`~heartkit.space.DeformationSpace`.
+        targets_by_phase: one ``{structure label: (m, 3) grid points}`` per phase, all in one cube's grid frame.
+        counts, rounds, smooth, prox, cg_iters, tol: as :func:`fit_handles`.
+        starts: per phase ``(n, 3)`` starting meshes (e.g. the network's), default the template.
+        temporal: weight of the pull towards the smoothed trajectory (0: phases fitted independently).
+        harmonics: harmonics of the cycle the trajectory keeps.
+    Returns:
+        one :class:`FitResult` per phase (vertex ``i`` is the same template vertex in every phase).
+    """
+    T_ = len(targets_by_phase)
+    if T_ < 1:
+        raise InputError("targets_by_phase: expected at least one phase")
+    if starts is not None and len(starts) != T_:
+        raise InputError(f"starts: expected {T_} meshes (one per phase), got {len(starts)}")
+    if temporal < 0 or not np.isfinite(temporal):
+        raise InputError(f"temporal: expected a weight >= 0, got {temporal}")
+    fits = [fit_handles(space, tg, counts, None if starts is None else starts[t], rounds, smooth, prox, cg_iters, tol)
+            for t, tg in enumerate(targets_by_phase)]
+    if temporal == 0 or T_ < 3:
+        return fits
+    t0 = time.perf_counter()
+    c = fits[0].count
+    W, R, cho = _factor(space, c, smooth, prox)
+    P = np.stack([f.handles for f in fits])
+    setups = [_setup(space, tg, [c], rounds, f.vertices) for tg, f in zip(targets_by_phase, fits)]
+    anchors = [smooth * (R @ P[t]) for t in range(T_)]
+    for _ in range(rounds):
+        Pbar = periodic_lowpass(P, harmonics)
+        for t, (tg, _, _, region_ids, trees) in enumerate(setups):
+            P[t], _ = _round(W, R, cho, P[t], anchors[t], region_ids, trees, tg, smooth, prox, cg_iters, tol,
+                             temporal, Pbar[t])
+    extra = (time.perf_counter() - t0) / T_
+    out = []
+    for t, (tg, f) in enumerate(zip(targets_by_phase, fits)):
+        V = space.weights[c] @ P[t]
+        res = chamfer_residual(V, space.template.region, tg)
+        total = float(np.sqrt(np.mean([v ** 2 for v in res.values()])))
+        out.append(FitResult(c, P[t], V, total, res, f.history + [(c, total)], f.seconds + extra,
+                             {**f.all_handles, c: P[t]}))
+    return out

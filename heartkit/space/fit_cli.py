@@ -49,7 +49,7 @@ def configure(p) -> None:
     p.add_argument("--reference", default=None, metavar="IMAGE.nii.gz",
                    help="the image whose cube gives the grid frame (default: the target NIfTI, or the "
                         "label.nii.gz beside a surface)")
-    p.add_argument("--rounds", type=int, default=10, help="ICP rounds per handle set (default 10)")
+    p.add_argument("--rounds", type=int, default=6, help="ICP rounds per handle set (default 6)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder")
 
 
