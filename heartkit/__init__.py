@@ -14,7 +14,10 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from . import errors, frames, labels  # noqa: F401
+from ._log import notebook_logging
 from .errors import HeartkitError  # noqa: F401
+
+notebook_logging()  # in a Jupyter kernel, log messages read as text in the cell, not as stderr
 
 
 def __getattr__(name):

@@ -4,8 +4,50 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 
 logger = logging.getLogger("heartkit")
+
+
+class _CellOutput(logging.StreamHandler):
+    """Writes each record to whatever ``sys.stdout`` is when it is emitted: in a Jupyter kernel, the output
+    area of the cell that is running."""
+
+    def __init__(self):
+        super().__init__(sys.stdout)
+
+    @property
+    def stream(self):
+        return sys.stdout
+
+    @stream.setter
+    def stream(self, value):  # logging.StreamHandler sets it in __init__; the live sys.stdout is used instead
+        pass
+
+
+def notebook_logging() -> bool:
+    """In a Jupyter kernel, show heartkit's log messages (warnings and up) as plain text in the cell's output.
+
+    Without a handler, Python writes a library's warnings to stderr, which a notebook shows as a red error
+    box, although they are information (a cap too close to another, a study's progress). Does nothing
+    outside a kernel, or when the ``heartkit`` logger already has a handler (an application configured it).
+    Returns True when the handler was added.
+    """
+    if logger.handlers or "ipykernel" not in sys.modules:
+        return False
+    try:
+        from IPython import get_ipython
+
+        ip = get_ipython()
+    except ImportError:
+        return False
+    if ip is None or type(ip).__name__ != "ZMQInteractiveShell":
+        return False
+    h = _CellOutput()
+    h.setLevel(logging.WARNING)
+    h.setFormatter(logging.Formatter("heartkit: %(message)s"))
+    logger.addHandler(h)
+    return True
 
 
 def get_logger(name: str) -> logging.Logger:

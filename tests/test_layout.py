@@ -13,7 +13,7 @@ PKG = Path(__file__).resolve().parents[1] / "heartkit"
 ORDER = ["errors", "_log", "labels", "frames", "io", "geometry", "viz", "phantom", "template", "space", "nn", "data",
          "losses", "metrics", "training", "roi", "prediction", "cfd", "demo", "study", "cli"]
 #: the package root re-exports a few leaves and the space
-ROOT_OK = {"errors", "frames", "labels", "space", "__version__"}
+ROOT_OK = {"errors", "_log", "frames", "labels", "space", "__version__"}
 
 
 def _unit(path: Path) -> str:

@@ -46,7 +46,7 @@ from heartkit.frames import Cube, grid_to_world, voxel_to_world, world_to_grid
 from heartkit.labels import STRUCTURES
 from heartkit.viz import STRUCTURE_COLORS, image_figure, render_meshes, show_figure, structure_plotter
 
-WORK = Path(tempfile.mkdtemp(prefix="heartkit_nb07_"))   # everything this notebook writes goes here
+WORK = Path(tempfile.mkdtemp(prefix="heartkit_nb02_"))   # everything this notebook writes goes here
 CAP_COLORS = [plt.get_cmap("tab10")(i) for i in (0, 1, 2, 3, 4, 5, 6, 8, 9)]   # no grey: the body is grey
 
 

@@ -153,7 +153,8 @@ cells = [
     """),
     md(r"""
     The next cell holds every size knob of the notebook: a finer egg and more handles are closer to the
-    heart template (about 20,000 tet vertices, 75 or 600 handles) but slower.
+    heart template (its tet mesh has `heartkit.space.build.DEFAULT_TET_VERTICES` vertices, and 75 or 600
+    handles) but slower.
     """),
     parameters(PARAMETERS),
     code(SETUP),
@@ -161,7 +162,7 @@ cells = [
     ## A small solid: an egg, tetrahedralised
 
     heartkit computes $W$ on a **tetrahedral mesh** of the solid the template encloses, not on its surface
-    (docs/method.md §3.2; why is in section 6 below). Here the solid is an egg: an icosphere stretched
+    (docs/method.md §3.2; why is in section 7 below). Here the solid is an egg: an icosphere stretched
     along its axes, filled with tetrahedra by TetGen (`heartkit.space.tets.tetrahedralize`, which adds no
     vertex on the surface). Handles are picked by farthest-point sampling on the surface
     (docs/method.md §3.4). The surface vertices come first in the tet mesh, so surface ids are tet-vertex

@@ -20,7 +20,7 @@ from common import SETUP_COURSE, apply_cites, cite, code, md, parameters, write 
 
 #: citations of docs/method.md, filled into the markdown cells by ``_cite``
 CITES = {"{M_LOSSES}": cite("losses"), "{M_TRAINING}": cite("training"), "{M_NETWORK}": cite("network"),
-         "{M_BIHARMONIC}": cite("biharmonic")}
+         "{M_BIHARMONIC}": cite("biharmonic"), "{M_GRID}": cite("grid frame")}
 
 
 def _cite(cells):
@@ -45,7 +45,7 @@ import shutil
 from heartkit.space import default_space
 
 TEMPORARY = WORK is None
-WORK = Path(tempfile.mkdtemp(prefix="heartkit_nb05_")) if TEMPORARY else Path(WORK)
+WORK = Path(tempfile.mkdtemp(prefix="heartkit_nb06_")) if TEMPORARY else Path(WORK)
 space = default_space("wh")                          # the committed template's space (built once, then cached)
 SPACE_FILE = WORK / "space.npz"
 space.save(SPACE_FILE, compress=False)               # the trainer reads the space from a file
@@ -107,7 +107,7 @@ cells = [
     A *case* is a folder with `image.nii.gz`, `label.nii.gz` and `truth.vtp` (the ground-truth surfaces in world
     mm). `heartkit.data.CaseDataset` reads it once and caches it, then builds every sample on the model's input
     **cube**: an isotropic $S^3$ grid centred on the image, covering its longest extent, with the grid frame
-    $g \in [-1, 1]^3$ (`heartkit.frames`, {M_TRAINING}):
+    $g \in [-1, 1]^3$ (`heartkit.frames`, {M_GRID}):
 
     $$x_{\text{world}} = c + \tfrac{e}{2}\, g, \qquad \text{spacing} = \frac{e}{S - 1},$$
 

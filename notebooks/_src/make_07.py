@@ -80,7 +80,7 @@ cells = [
     from heartkit.space import default_space
 
     TEMPORARY = WORK is None
-    WORK = Path(tempfile.mkdtemp(prefix="heartkit_nb06_")) if TEMPORARY else Path(WORK)
+    WORK = Path(tempfile.mkdtemp(prefix="heartkit_nb07_")) if TEMPORARY else Path(WORK)
     space = default_space("wh")                          # the committed template's space (built once, then cached)
     PRETRAINED = ROOT / "pretrained" / "model.pt"
     predictor = Predictor.from_checkpoint(PRETRAINED, space=space)
