@@ -49,13 +49,15 @@ def test_fit_modes_are_checked(fx):
     # the tiny model of the helpers has the paper's 1-channel occupancy head: nothing to fit to
     with pytest.raises(InputError, match=r"1-class \(heart occupancy\) head.*seg_classes: 8"):
         Predictor.from_checkpoint(fx.ckpt, fit="labels")
+    # "auto" (the default): the direct path for that model
+    assert Predictor.from_checkpoint(fx.ckpt).fit == "none"
 
 
 def test_a_perfect_segmentation_is_fitted_better_than_the_direct_path(fx, seg8):
     """Fed the truth's own labels as logits, the fitted block lands far closer to the truth than the
     (barely trained) network's mesh, and keeps the template's vertex count, ids and caps."""
     pred = Predictor.from_checkpoint(seg8, fit="labels")
-    direct = Predictor.from_checkpoint(seg8)
+    direct = Predictor.from_checkpoint(seg8, fit="none")
     img = fx.case / "image.nii.gz"
     p0 = direct.predict_file(img, roi="full")
     lab_img = nib.load(fx.case / "label.nii.gz")
@@ -77,6 +79,10 @@ def test_a_perfect_segmentation_is_fitted_better_than_the_direct_path(fx, seg8):
     d_fit = evaluate_case(to_world_mesh(blk["V"], pred.space.template, cube), lab, aff, metrics=["dice"])["dice"]["WH"]
     d_dir = evaluate_case(p0.mesh(-1, "V"), lab, aff, metrics=["dice"])["dice"]["WH"]
     assert d_fit > d_dir + 0.1 and d_fit > 0.7, (d_fit, d_dir)
+
+
+def test_auto_fits_a_model_with_an_8_class_head(seg8):
+    assert Predictor.from_checkpoint(seg8).fit == "probabilities"
 
 
 def test_predict_cli_fit_writes_one_more_block(fx, seg8, tmp_path, capsys):

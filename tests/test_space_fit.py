@@ -52,7 +52,7 @@ def test_fit_recovers_a_mesh_the_space_can_represent(space):
 def test_fit_of_the_template_itself_stays_put(space):
     """Fitted to its own vertices, the template does not move (a fixed point of the objective)."""
     t = space.template
-    fit = fit_handles(space, _targets_of(t.vertices, t.region), counts=(40,), rounds=3)
+    fit = fit_handles(space, _targets_of(t.vertices, t.region), counts=(40,), rounds=3, smooth=0.02)
     size = float(np.linalg.norm(np.ptp(t.vertices, axis=0)))
     assert np.abs(fit.vertices - t.vertices).max() < 2e-3 * size
 
@@ -72,7 +72,7 @@ def test_fit_to_a_label_map_and_to_probabilities(space):
     e = np.stack([np.zeros_like(sdf1), sdf1, sdf2])
     prob = (np.exp(e - e.max(0)) / np.exp(e - e.max(0)).sum(0)).reshape(3, 48, 48, 48)
     for tg in (label_targets(lab, cube.affine, cube), probability_targets(prob, cube.affine, cube)):
-        fit = fit_handles(space, tg, counts=(8, 40), rounds=12)
+        fit = fit_handles(space, tg, counts=(8, 40), rounds=12, smooth=0.02)  # a clean target: light membrane
         V, reg = fit.vertices, space.template.region
         # radius of each fitted sphere about its true centre: within 1.5 voxels (0.06 grid units) of the truth
         rad1 = np.linalg.norm(V[reg == 1] - c1, axis=1)
@@ -136,8 +136,8 @@ def test_fit_series_with_a_temporal_prior_smooths_noisy_phases(space):
         clean.append(Vk)
         jitter = space.deform(P + rng.normal(0, 0.02, P.shape), 40) - t.vertices  # a smooth random warp
         noisy.append({r: (Vk + jitter)[t.region == r] for r in (1, 2)})
-    ind = fit_series(space, noisy, counts=(40,), rounds=6)
-    tem = fit_series(space, noisy, counts=(40,), rounds=6, temporal=2.0, harmonics=1)
+    ind = fit_series(space, noisy, counts=(40,), rounds=6, smooth=0.02)
+    tem = fit_series(space, noisy, counts=(40,), rounds=6, temporal=2.0, harmonics=1, smooth=0.02)
     err = lambda fits: np.mean([np.sqrt(np.mean((f.vertices - c) ** 2)) for f, c in zip(fits, clean)])  # noqa: E731
     assert len(tem) == phases and all(f.vertices.shape == t.vertices.shape for f in tem)
     # measured 0.0112 against 0.0139 (0.81); 0.9 leaves room for another machine's rounding in the ICP pairs

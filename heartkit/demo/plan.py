@@ -20,7 +20,10 @@ class DemoPlan:
     (``dropout``, ``elastic_prob``, ``crop_prob``) because a 15-minute run under-fits:
     its training loss stays above its validation loss. Measured effects are in
     pretrained/README.md; the two loss and validation settings chosen on the validation
-    split are in :func:`heartkit.demo.stages.training_config`.
+    split are in :func:`heartkit.demo.stages.training_config`. ``seg_classes`` is the segmentation head's
+    classes (1: the paper's occupancy head; 8: the structures) and ``fit`` how predictions are made
+    (``"none"``: the network's handles; ``"labels"`` / ``"probabilities"``: the template fitted to the
+    network's own 8-class segmentation, docs/method.md §8.4); the report gives the direct path too.
     """
 
     size: int = 64
@@ -46,6 +49,18 @@ class DemoPlan:
     crop_prob: float = 0.1
     max_epochs: int = 400
     seed: int = 1000
+    seg_classes: int = 8
+    fit: str = "probabilities"
+
+    @property
+    def network_blocks(self) -> int:
+        """The network's deformation blocks (3); their last is the paper's direct path."""
+        return 3
+
+    @property
+    def last_block(self) -> int:
+        """The block the headline numbers read: the fitted one with a fit (``network_blocks + 1``), else the last."""
+        return self.network_blocks + (self.fit != "none")
 
     @classmethod
     def default(cls) -> "DemoPlan":

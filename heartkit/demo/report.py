@@ -30,7 +30,8 @@ def _mean(rows, key):
     return float(np.mean(vals)) if vals else None
 
 
-def metrics_json(ev: dict, times: dict, summary: dict, t_demo: float, ref: dict) -> dict:
+def metrics_json(ev: dict, times: dict, summary: dict, t_demo: float, ref: dict, block: int = 3) -> dict:
+    """The demo's ``metrics.json``: the static test splits read at ``block`` (the default path), plus the run."""
     m: dict = {}
     allrows = []
     for split, key in (("test_ct", "ct"), ("test_mr", "mr")):
@@ -39,7 +40,7 @@ def metrics_json(ev: dict, times: dict, summary: dict, t_demo: float, ref: dict)
         rows = ev[split]["rows"]
         entry = {"n_cases": len({r["case"] for r in rows})}
         for kind in ("S", "V"):
-            rs = [r for r in rows if r["mesh"] == kind and int(r["block"]) == 3]
+            rs = [r for r in rows if r["mesh"] == kind and int(r["block"]) == block]
             allrows += [r for r in rs if kind == "S"]
             entry[f"dice_{kind.lower()}"] = {n: _mean(rs, f"dice.{n}") for n in NAMES + ["WH"]}
             entry[f"hd_{kind.lower()}"] = {n: _mean(rs, f"hd.{n}") for n in NAMES + ["WH"]}
@@ -98,7 +99,7 @@ def motion_section(out: Path, motion: dict | None) -> str:
     return "\n".join(L) + "\n"
 
 
-def figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space) -> dict:
+def figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space, block: int = 3) -> dict:
     """Slice overlays of predicted contours and 3D renders (prediction beside truth) for one CT and one MR case."""
     from ..frames import reorient
     from ..io.mesh import read_mesh
@@ -118,7 +119,7 @@ def figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space) 
         img, aff0 = read_nifti(case / "image.nii.gz", dtype=np.float32)
         lab, _ = read_nifti(case / "label.nii.gz")
         (img, lab), aff = reorient([img, lab], aff0, "RAS")  # the figure's axial slices are RAS k-slices
-        mesh = read_mesh(pred_dir / split / case.name / "mesh_S_block3.vtp")
+        mesh = read_mesh(pred_dir / split / case.name / f"mesh_S_block{block}.vtp")
         F = np.asarray(mesh.faces).reshape(-1, 4)[:, 1:]
         pl = mesh_to_labels(np.asarray(mesh.points), F, np.asarray(mesh.point_data["RegionId"]), lab.shape, aff)
         name = f"contours_{split}.png"
@@ -151,6 +152,18 @@ def report_md(out: Path, m: dict, ev: dict, figs: dict, plan: DemoPlan, summary:
             d = m[key][f"dice_{kind}"]
             L.append(f"| {key.upper()} Dice {kind.upper()} (%) | " + " | ".join(
                 "-" if d[n] is None else f"{100 * d[n]:.1f}" for n in NAMES + ["WH"]) + " |")
+        if key in m.get("direct", {}):
+            d = m["direct"][key]["dice_s"]
+            L.append(f"| {key.upper()} Dice S, direct path (%) | " + " | ".join(
+                "-" if d[n] is None else f"{100 * d[n]:.1f}" for n in NAMES + ["WH"]) + " |")
+    path = m.get("path", {})
+    if path.get("fit", "none") != "none":
+        dm = m.get("direct", {}).get("motion")
+        L += ["", f"The headline is the kit's default path: the template's handles fitted to the network's own "
+              f"{path['seg_classes']}-class segmentation ({path['fit']}, block {path['block']}); the *direct path* "
+              "rows are the network's own last block (the paper's path)."
+              + (f" Direct path over the cycle: LV EF error {dm['ef_abs_error_pts']:.1f} points, LV volume error "
+                 f"{100 * dm['lv_volume_rel_error']:.1f}%." if dm else "")]
     L += ["", "![a test subject: slices with labels](figures/phantom_slices.png)", "",
           "![its ground-truth surfaces](figures/phantom_3d.png)", ""]
     L += ["", f"Self-intersecting faces (S, all test cases): {m['self_intersection_pct']:.3f}%. "

@@ -43,13 +43,21 @@ def run_demo(out="runs/demo", plan: DemoPlan | None = None, fresh: bool = False,
     log.warning("demo: 4/5 prediction and evaluation")
     pred_dir = out / "predictions"
     times = predict_tests(plan, cohorts, out / "train", space, pred_dir)
-    ev = evaluate_static(cohorts, pred_dir, out / "evaluation")
+    ev = evaluate_static(cohorts, pred_dir, out / "evaluation", plan)
     motion = evaluate_motion(cohorts, pred_dir, out / "evaluation")
-    figs = figures(cohorts, pred_dir, out / "figures", out / "train", space)
+    figs = figures(cohorts, pred_dir, out / "figures", out / "train", space, plan.last_block)
     log.warning("demo: 5/5 report")
-    m = metrics_json(ev, times, summary, time.perf_counter() - t0, template_reference(space))
+    m = metrics_json(ev, times, summary, time.perf_counter() - t0, template_reference(space), plan.last_block)
+    m["path"] = {"seg_classes": plan.seg_classes, "fit": plan.fit, "block": plan.last_block}
     if motion is not None:
         m["motion"] = motion_json(motion)
+    if plan.fit != "none":  # the paper's direct path (the network's last block), with the same keys
+        direct = metrics_json(ev, times, summary, time.perf_counter() - t0, template_reference(space),
+                              plan.network_blocks)
+        m["direct"] = {k: direct[k] for k in ("ct", "mr", "self_intersection_pct") if k in direct}
+        dmotion = evaluate_motion(cohorts, pred_dir, out / "evaluation", block=-2)
+        if dmotion is not None:
+            m["direct"]["motion"] = motion_json(dmotion)
     roi = evaluate_roi(plan, out / "train" / "best.pt", space, out / "figures")
     if roi is not None:
         m["roi"] = roi

@@ -82,7 +82,7 @@ def training_config(plan: DemoPlan, cohorts: dict, space_path: Path, minutes: fl
         "space": str(space_path),
         "train": {"epochs": plan.max_epochs, "max_minutes": minutes, "early_stopping": None, "monitor": "val_dice",
                   "seed": 0, "deterministic": False, "batch_size": plan.batch_size, "val_every": 3},
-        "model": {"dropout": plan.dropout},
+        "model": {"dropout": plan.dropout, "seg_classes": plan.seg_classes},
         "augment": {"elastic_prob": plan.elastic_prob, "crop_prob": plan.crop_prob},
         "loss": {"cap_weight": 2.0, "bbox_mask": False, "consistency": 5.0},
         "optim": {"lr": plan.lr},
@@ -102,7 +102,7 @@ def predict_tests(plan: DemoPlan, cohorts: dict, run_dir: Path, space, pred_dir:
     """Predict every test case; returns ``{split: [seconds per volume]}``."""
     from ..prediction import Predictor
 
-    pred = Predictor.from_checkpoint(run_dir / "best.pt", space=space)
+    pred = Predictor.from_checkpoint(run_dir / "best.pt", space=space, fit=plan.fit)
     times = {}
     for split in STATIC_TEST:
         if split not in cohorts:
@@ -186,28 +186,33 @@ def evaluate_roi(plan: DemoPlan, checkpoint: Path, space, fig_dir: Path) -> dict
             "cases": cases}
 
 
-def evaluate_static(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict:
+def evaluate_static(cohorts: dict, pred_dir: Path, eval_dir: Path, plan: DemoPlan | None = None) -> dict:
+    """Every metric of every static test case: S of each block (the fitted one too), V of the last two."""
     from ..metrics.evaluate import evaluate_dirs, summary_dict, write_results
 
+    plan = plan or DemoPlan()
+    last = plan.last_block
     out = {}
     for split in STATIC_TEST:
         if split not in cohorts:
             continue
-        rows = (evaluate_dirs(pred_dir / split, cohorts[split], blocks=(1, 2, 3), kinds=("S",))
-                + evaluate_dirs(pred_dir / split, cohorts[split], blocks=(3,), kinds=("V",)))
+        rows = (evaluate_dirs(pred_dir / split, cohorts[split], blocks=tuple(range(1, last + 1)), kinds=("S",))
+                + evaluate_dirs(pred_dir / split, cohorts[split], blocks=tuple(sorted({plan.network_blocks, last})),
+                                kinds=("V",)))
         write_results(rows, eval_dir / split, overwrite=True)
         out[split] = {"rows": rows, "summary": summary_dict(rows)}
     return out
 
 
-def evaluate_motion(cohorts: dict, pred_dir: Path, eval_dir: Path) -> dict | None:
-    """Volumes over the cycle on the held-out 4D series: per-phase chamber volumes, EF error, figures."""
+def evaluate_motion(cohorts: dict, pred_dir: Path, eval_dir: Path, block: int = -1) -> dict | None:
+    """Volumes over the cycle on the held-out 4D series (``block``'s S): per-phase chamber volumes, EF error,
+    figures (under ``eval_dir/test_4d``, or ``test_4d_block{block}`` for another block than the last)."""
     from ..metrics import evaluate_series_dirs, summarize_series, write_motion
 
     if "test_4d" not in cohorts:
         return None
-    res = evaluate_series_dirs(pred_dir / "test_4d", cohorts["test_4d"], blocks=(-1,), kinds=("S",))
-    paths = write_motion(res, eval_dir / "test_4d")
+    res = evaluate_series_dirs(pred_dir / "test_4d", cohorts["test_4d"], blocks=(block,), kinds=("S",))
+    paths = write_motion(res, eval_dir / ("test_4d" if block == -1 else f"test_4d_block{block}"))
     return {"results": res, "summary": summarize_series(res), "figures": [p for p in paths if p.suffix == ".png"]}
 
 

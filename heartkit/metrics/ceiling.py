@@ -29,7 +29,12 @@ log = get_logger(__name__)
 __all__ = ["fit_truth", "space_ceiling"]
 
 
-def fit_truth(space, case, counts, rounds: int = 10, size: int = 64):
+#: the membrane weight of the ceiling's fits: light, since the truth is clean and the ceiling asks what the
+#: handles can represent (prediction's fits to a noisy segmentation use fit_handles' stronger default)
+CEILING_SMOOTH = 0.02
+
+
+def fit_truth(space, case, counts, rounds: int = 10, size: int = 64, smooth: float = CEILING_SMOOTH):
     """Fit ``space``'s handles (schedule ``counts``) to a case's ``truth.vtp``.
 
     Args:
@@ -38,6 +43,7 @@ def fit_truth(space, case, counts, rounds: int = 10, size: int = 64):
         counts: the handle schedule, e.g. ``(75, 600)``.
         rounds: ICP rounds per handle set.
         size: voxels per side of the cube (only its centre and extent matter for the grid frame).
+        smooth: the fit's membrane weight (:func:`~heartkit.space.fit.fit_handles`).
     Returns:
         ``(mesh, result, labels, affine)``: the fitted template as ``pyvista.PolyData`` in world mm, the
         :class:`~heartkit.space.fit.FitResult`, and the case's label map with its affine.
@@ -45,7 +51,7 @@ def fit_truth(space, case, counts, rounds: int = 10, size: int = 64):
     case = Path(case)
     lab, aff = read_nifti(case / "label.nii.gz")
     cube = Cube.for_image(lab.shape, aff, size)
-    res = fit_handles(space, surface_targets(case / "truth.vtp", cube), counts=counts, rounds=rounds)
+    res = fit_handles(space, surface_targets(case / "truth.vtp", cube), counts=counts, rounds=rounds, smooth=smooth)
     t = space.template
     mesh = Template(res.vertices, t.faces, t.region, t.face_region, t.cap_id, t.wall_id, cube, t.caps,
                     t.name).to_polydata(frame="world")

@@ -33,10 +33,11 @@ def configure(p):
     p.add_argument("--localiser", default="auto", metavar="LOCALISER.pt",
                    help="heart localiser for --roi auto (default: localiser.pt next to the checkpoint, else "
                         "pretrained/localiser.pt)")
-    p.add_argument("--fit", default="none", choices=list(FIT_MODES),
-                   help="none (default: the paper's direct path, the network's handles), labels or probabilities "
-                        "(segment, then fit: the template's handles fitted to the network's own 8-class segmentation; "
-                        "the fitted mesh is written as one more block, mesh_block{last+1}.vtp)")
+    p.add_argument("--fit", default="auto", choices=list(FIT_MODES),
+                   help="auto (default: probabilities for a model with an 8-class head, none otherwise), none (the "
+                        "paper's direct path, the network's handles), labels or probabilities (segment, then fit: the "
+                        "template's handles fitted to the network's own segmentation; the fitted mesh is written as "
+                        "one more block, mesh_block{last+1}.vtp)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder")
 
 

@@ -25,7 +25,10 @@ REPO_TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
 _PASS_SPACE = "pass --space with the space file the model was trained with"
 #: how a prediction's mesh is made: the network's handles ("none", the paper's direct path), or the
 #: template's handles fitted to the network's segmentation (its labels, or its class probabilities)
-FIT_MODES = ("none", "labels", "probabilities")
+FIT_MODES = ("auto", "none", "labels", "probabilities")
+#: what "auto" means for a model whose head segments the structures (chosen on the demo's validation split:
+#: docs/method.md §8.4); a model with the paper's occupancy head predicts with "none"
+AUTO_FIT = "probabilities"
 
 
 @dataclass
@@ -201,7 +204,8 @@ def _find_localiser(localiser, checkpoint: Path):
 
 
 def check_fit_mode(fit, model=None) -> str:
-    """``fit`` as one of :data:`FIT_MODES`; with ``model``, refuse a fit the model cannot feed.
+    """``fit`` as one of :data:`FIT_MODES`; with ``model``, ``"auto"`` resolved and a fit the model cannot feed
+    refused. ``"auto"`` is :data:`AUTO_FIT` for a model whose head segments the structures, else ``"none"``.
 
     Raises:
         InputError: an unknown mode, or ``labels`` / ``probabilities`` with a model whose segmentation head
@@ -211,6 +215,11 @@ def check_fit_mode(fit, model=None) -> str:
         fit = "none"
     if fit not in FIT_MODES:
         raise InputError(f"fit: expected one of {', '.join(FIT_MODES)}, got {fit!r}")
+    if fit == "auto":
+        if model is None:
+            return fit
+        c = model.config
+        return AUTO_FIT if c.seg_head and int(c.seg_classes) >= 2 else "none"
     if fit != "none" and model is not None:
         c = model.config
         if not c.seg_head or int(c.seg_classes) < 2:
@@ -228,14 +237,15 @@ class Predictor:
         model: a :class:`~heartkit.nn.HeartDeformNet` (put in eval mode here).
         space: its :class:`~heartkit.space.DeformationSpace`.
         localiser: the heart localiser for ``roi="auto"`` (or None).
-        fit: ``"none"`` (the paper's direct path: the network's handles), ``"labels"`` or ``"probabilities"``
+        fit: ``"auto"`` (the default: ``"probabilities"`` for a model with an 8-class head, else ``"none"``),
+            ``"none"`` (the paper's direct path: the network's handles), ``"labels"`` or ``"probabilities"``
             (segment, then fit: the template's handles fitted to the network's own 8-class segmentation,
             its argmax labels or its class probabilities, starting from the network's mesh; see
             :func:`heartkit.space.fit.fit_handles`). With a fit, each prediction gets one more block,
             the fitted mesh, and the network's last block stays the block before it.
     """
 
-    def __init__(self, model, space, localiser=None, fit: str = "none"):
+    def __init__(self, model, space, localiser=None, fit: str = "auto"):
         self.model = model.eval()
         self.space = space
         self.size = int(model.config.input_size)
@@ -244,7 +254,7 @@ class Predictor:
         self._warned_no_localiser = False
 
     @classmethod
-    def from_checkpoint(cls, checkpoint, space=None, device=None, localiser="auto", fit: str = "none") -> "Predictor":
+    def from_checkpoint(cls, checkpoint, space=None, device=None, localiser="auto", fit: str = "auto") -> "Predictor":
         """Load a checkpoint (a training checkpoint or a model checkpoint).
 
         Args:
@@ -255,7 +265,7 @@ class Predictor:
                 (:func:`build_default_space`, about a minute, then cached).
             localiser: the heart localiser for ``roi="auto"``: a path, ``None`` (none), or ``"auto"``:
                 ``localiser.pt`` next to the checkpoint, else the committed ``pretrained/localiser.pt``.
-            fit: ``"none"``, ``"labels"`` or ``"probabilities"`` (see :class:`Predictor`).
+            fit: ``"auto"``, ``"none"``, ``"labels"`` or ``"probabilities"`` (see :class:`Predictor`).
         """
         fit = check_fit_mode(fit)
         from ..nn.model import HeartDeformNet
@@ -287,7 +297,7 @@ class Predictor:
         except (FileFormatError, MismatchError) as e:  # their messages say "payload: ..."; name the file
             raise type(e)(f"{checkpoint}: {_one_line(str(e)).removeprefix('payload: ')}") from None
         try:
-            check_fit_mode(fit, model)
+            fit = check_fit_mode(fit, model)
         except InputError as e:
             raise InputError(f"{checkpoint}: {e}") from None
         return cls(model, space, _find_localiser(localiser, checkpoint), fit)

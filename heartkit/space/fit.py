@@ -109,6 +109,19 @@ def _factor(space, count: int, smooth: float, prox: float):
     return cache[key]
 
 
+def _weight(smooth, count: int) -> float:
+    """The membrane weight of handle set ``count``: ``smooth`` itself, or ``smooth[count]`` for a dict."""
+    if isinstance(smooth, dict):
+        if int(count) not in smooth:
+            raise InputError(f"smooth: no weight for the {count}-handle set (given for {sorted(smooth)})")
+        w = float(smooth[int(count)])
+    else:
+        w = float(smooth)
+    if not (np.isfinite(w) and w >= 0):
+        raise InputError(f"smooth: expected a weight >= 0, got {w}")
+    return w
+
+
 def _start_handles(space, count: int, V) -> np.ndarray:
     """``(c, 3)`` handles that put the ``count`` set at mesh ``V``: ``V`` at the handle vertices; for a space
     moved onto another mesh (its handle ids name the source template's vertices) the least-squares
@@ -229,7 +242,7 @@ def _setup(space, targets, counts, rounds, start):
     return tg, counts, V, region_ids, trees
 
 
-def fit_handles(space, targets, counts=None, start=None, rounds: int = 6, smooth: float = 0.02,
+def fit_handles(space, targets, counts=None, start=None, rounds: int = 6, smooth: float = 20.0,
                 prox: float = 0.05, cg_iters: int = 25, tol: float = 1e-3) -> FitResult:
     """Fit the space's handles to target points, structure by structure (grid frame throughout).
 
@@ -245,7 +258,9 @@ def fit_handles(space, targets, counts=None, start=None, rounds: int = 6, smooth
             default the template at rest. Its handle vertices give the first set's starting handles.
         rounds: ICP rounds per handle set.
         smooth: weight of the membrane term ``||L W (P - P0)||^2`` (``P0`` the set's starting handles),
-            relative to one vertex's squared distance.
+            relative to one vertex's squared distance. The default, 20, was chosen on the demo's validation
+            split for fits to a network's segmentation (fewer than 0.1% self-intersecting faces at the best
+            Dice); a fit to a clean surface can take much less (the ceiling uses 0.02).
         prox: weight of the proximal term ``||W (P - P_prev)||^2`` per round (damping).
         cg_iters, tol: conjugate-gradient iterations per round and relative residual to stop at.
     Returns:
@@ -258,13 +273,14 @@ def fit_handles(space, targets, counts=None, start=None, rounds: int = 6, smooth
     tg, counts, V, region_ids, trees = _setup(space, targets, counts, rounds, start)
     history, all_handles = [], {}
     for c in counts:
-        W, R, cho = _factor(space, c, smooth, prox)
+        mu = _weight(smooth, c)
+        W, R, cho = _factor(space, c, mu, prox)
         # starting handles: the current mesh at the handle vertices (W interpolates there, and reproduces
         # the template exactly from its own handle positions: linear precision)
         P = _start_handles(space, c, V)
-        anchor = smooth * (R @ P)
+        anchor = mu * (R @ P)
         for _ in range(rounds):
-            P, res = _round(W, R, cho, P, anchor, region_ids, trees, tg, smooth, prox, cg_iters, tol)
+            P, res = _round(W, R, cho, P, anchor, region_ids, trees, tg, mu, prox, cg_iters, tol)
             history.append((c, float(np.sqrt(np.mean([v ** 2 for v in res.values()])))))
         V = space.weights[c] @ P
         all_handles[c] = P
@@ -290,7 +306,7 @@ def periodic_lowpass(P, harmonics: int) -> np.ndarray:
 
 
 def fit_series(space, targets_by_phase, counts=None, starts=None, rounds: int = 6, temporal: float = 0.0,
-               harmonics: int = 3, smooth: float = 0.02, prox: float = 0.05, cg_iters: int = 25,
+               harmonics: int = 3, smooth: float = 20.0, prox: float = 0.05, cg_iters: int = 25,
                tol: float = 1e-3) -> list[FitResult]:
     """Fit every phase of one cardiac cycle, with the same template, optionally smooth in time.
 
@@ -323,14 +339,15 @@ def fit_series(space, targets_by_phase, counts=None, starts=None, rounds: int = 
         return fits
     t0 = time.perf_counter()
     c = fits[0].count
-    W, R, cho = _factor(space, c, smooth, prox)
+    mu = _weight(smooth, c)
+    W, R, cho = _factor(space, c, mu, prox)
     P = np.stack([f.handles for f in fits])
     setups = [_setup(space, tg, [c], rounds, f.vertices) for tg, f in zip(targets_by_phase, fits)]
-    anchors = [smooth * (R @ P[t]) for t in range(T_)]
+    anchors = [mu * (R @ P[t]) for t in range(T_)]
     for _ in range(rounds):
         Pbar = periodic_lowpass(P, harmonics)
         for t, (tg, _, _, region_ids, trees) in enumerate(setups):
-            P[t], _ = _round(W, R, cho, P[t], anchors[t], region_ids, trees, tg, smooth, prox, cg_iters, tol,
+            P[t], _ = _round(W, R, cho, P[t], anchors[t], region_ids, trees, tg, mu, prox, cg_iters, tol,
                              temporal, Pbar[t])
     extra = (time.perf_counter() - t0) / T_
     out = []

@@ -45,7 +45,7 @@ class ArmModel:
 
         self.arm, self.model, self.space = arm, model.eval(), space
         self.size = int(model.config.input_size)
-        self.predictor = None if arm.method == "unet_mc" else Predictor(self.model, space)
+        self.predictor = None if arm.method == "unet_mc" else Predictor(self.model, space, fit="none")
 
     @property
     def correspondence(self) -> bool:

@@ -39,6 +39,10 @@ class StudyPlan(DemoPlan):
     fractions: tuple = FRACTIONS
     lattice: tuple = (16, 16, 16)
     seed: int = 40000
+    # the study measures the paper's method: its occupancy head and its direct path (the demo's
+    # segment-then-fit default is not one of its arms yet)
+    seg_classes: int = 1
+    fit: str = "none"
 
     def __post_init__(self):
         self.fractions = tuple(float(f) for f in self.fractions)
