@@ -120,7 +120,8 @@ def test_missing_and_bad_files(tmp_path, capsys):
         evaluate_dirs(pred, tmp_path / "nowhere")
     out = tmp_path / "r"
     assert main(["evaluate", "--pred", str(pred), "--truth", str(truth), "--out", str(out)]) == 2
-    assert "mesh_S_block3.vtp" in capsys.readouterr().err and not out.exists()   # no partial output
+    # the CLI's default block is the last one written (-1): the folder holds no S mesh at all
+    assert "holds no predicted S mesh (mesh_S_block<b>.vtp)" in capsys.readouterr().err and not out.exists()
     (pred / "a" / "mesh_block3.vtp").write_bytes(b"not a mesh")
     with pytest.raises(FileFormatError, match="mesh_block3.vtp"):
         evaluate_dirs(pred, truth, kinds=["V"])

@@ -98,6 +98,17 @@ def test_predict_cli_fit_writes_one_more_block(fx, seg8, tmp_path, capsys):
     assert a.n_points == b.n_points
     for k in ("RegionId", "Face_ID", "Side_ID"):
         np.testing.assert_array_equal(np.asarray(a.cell_data[k]), np.asarray(b.cell_data[k]))
+    # heartkit evaluate reads the last block written by default: the fitted one; 3 is the direct path
+    from heartkit.metrics.evaluate import evaluate_dirs
+
+    assert {r["block"] for r in evaluate_dirs(out, fx.case, blocks=(-1,), kinds=("S",), metrics=["dice"])} == {n_blocks + 1}
+    assert {r["block"] for r in evaluate_dirs(out, fx.case, blocks=(3,), kinds=("S",), metrics=["dice"])} == {3}
+    rc, stdout, err = H.cli(["evaluate", "--pred", out, "--truth", fx.case, "--out", tmp_path / "ev"], capsys)
+    assert rc == 0, err
+    import json
+
+    rows = json.loads((tmp_path / "ev" / "summary.json").read_text())
+    assert f"block{n_blocks + 1}" in json.dumps(rows) or f'"block": {n_blocks + 1}' in json.dumps(rows), rows
     rc, _, err = H.cli(["predict", fx.case / "image.nii.gz", "--checkpoint", fx.ckpt, "--out", tmp_path / "p2",
                         "--fit", "labels"], capsys)
     assert rc == 2 and "seg_classes: 8" in err and not (tmp_path / "p2").exists()

@@ -2,7 +2,7 @@
 
 ``heartkit evaluate --pred PRED_DIR --truth TRUTH_DIR --out RESULTS`` finds the
 truth cases (folders holding ``label.nii.gz``) and their predictions
-(``PRED_DIR/<case>/mesh_block3.vtp``, ``mesh_S_block3.vtp``), and writes
+(``PRED_DIR/<case>/mesh_block<b>.vtp``, ``mesh_S_block<b>.vtp``; by default the last block written), and writes
 ``RESULTS/per_case.csv``, ``RESULTS/summary.md`` and ``RESULTS/summary.json``
 atomically (all three or none).
 
@@ -27,7 +27,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pred", required=True, help="folder of per-case prediction folders")
     parser.add_argument("--truth", required=True, help="folder of per-case truth folders (label map, truth.vtp)")
     parser.add_argument("--out", required=True, help="results folder to create")
-    parser.add_argument("--blocks", type=int, nargs="+", default=[3], help="blocks to evaluate (default: 3, the final one)")
+    parser.add_argument("--blocks", type=int, nargs="+", default=[-1],
+                        help="blocks to evaluate (default: -1, the last one written: the fitted mesh when predict "
+                             "fitted one, else the network's block 3; 3 is always the network's direct path)")
     parser.add_argument("--kinds", nargs="+", choices=["S", "V"], default=["S", "V"], help="mesh kinds (default: S V)")
     parser.add_argument("--priority", default="volume", choices=["volume", "original"],
                         help="overlap rule when rasterising meshes: smaller structure wins (volume) or the original code's order")

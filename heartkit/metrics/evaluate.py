@@ -88,6 +88,32 @@ class Layout:
             raise InputError(f"kinds: expected 'V' or 'S', got {kind!r}")
         return (self.pred_mesh if kind == "V" else self.pred_mesh_s).format(block=int(block))
 
+    def pred_blocks(self, folder, kind: str) -> list[int]:
+        """The block numbers of the ``kind`` meshes a prediction folder holds, ascending."""
+        import re
+
+        tmpl = self.pred_mesh if kind == "V" else self.pred_mesh_s
+        rx = re.compile("^" + re.escape(tmpl).replace(re.escape("{block}"), r"(\d+)") + "$")
+        folder = Path(folder)
+        if not folder.is_dir():
+            return []
+        return sorted(int(m.group(1)) for m in (rx.match(p.name) for p in folder.iterdir()) if m)
+
+    def resolve_block(self, folder, kind: str, block: int) -> int:
+        """A block number of the file names: ``block >= 1`` as is, ``block < 0`` counts from the last one
+        written (``-1``: the last: the fitted mesh when ``heartkit predict`` fitted, else the network's last)."""
+        if isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block == 0:
+            raise InputError(f"block: expected a block number >= 1 or a negative index (-1 = last), got {block!r}")
+        if block > 0:
+            return int(block)
+        have = self.pred_blocks(folder, kind)
+        if not have:
+            raise MissingFileError(f"{folder}: holds no predicted {kind} mesh "
+                                   f"({(self.pred_mesh if kind == 'V' else self.pred_mesh_s).format(block='<b>')})")
+        if -block > len(have):
+            raise InputError(f"block: {block} but {folder} holds only blocks {have}")
+        return have[block]
+
 
 def _priority(priority):
     return ORIGINAL_PRIORITY if isinstance(priority, str) and priority == "original" else priority
@@ -190,7 +216,8 @@ def evaluate_dirs(pred_dir, truth_dir, blocks=(3,), kinds=("S", "V"), layout: La
     Args:
         pred_dir: folder of ``<case>/`` prediction folders (``layout.pred_mesh`` ...).
         truth_dir: folder of ``<case>/`` truth folders (``layout.truth_labels``, ``layout.truth_mesh``).
-        blocks: block numbers to evaluate (3 = final).
+        blocks: block numbers to evaluate (3 = the network's last); negative ones count from the last block
+            each case's folder holds (-1: the fitted mesh when the prediction fitted one).
         kinds: ``"S"`` and/or ``"V"`` meshes.
         layout: file names (:class:`Layout`; default the phantom / ``heartkit predict`` names).
         structures, priority, metrics, cwo_form: as :func:`evaluate_case`.
@@ -219,16 +246,16 @@ def evaluate_dirs(pred_dir, truth_dir, blocks=(3,), kinds=("S", "V"), layout: La
         raise MissingFileError(f"{pred_root}: holds no prediction folder for any of the {len(cases)} truth cases (e.g. {cases[0]!r})")
     if len(have) < len(cases):
         log.warning("evaluate: %d of %d truth cases have no prediction folder and are skipped", len(cases) - len(have), len(cases))
-    jobs = [(k, int(b)) for k in kinds for b in blocks]
+    jobs = {c: [(k, layout.resolve_block(pred_root / c, k, int(b))) for k in kinds for b in blocks] for c in have}
     for c in have:
-        for k, b in jobs:
+        for k, b in jobs[c]:
             p = pred_root / c / layout.pred_file(k, b)
             if not p.exists():
                 raise MissingFileError(f"{p}: no such predicted mesh (choose kinds/blocks that prediction wrote)")
     rows = []
     for c in progress(have, desc="evaluate", unit="case"):
         labels, affine, truth = _load_truth(Path(truth_dir) / c, layout)
-        for k, b in jobs:
+        for k, b in jobs[c]:
             res = evaluate_case(pred_root / c / layout.pred_file(k, b), labels, affine, truth, structures,
                                 priority, metrics, cwo_form)
             rows.append(flatten(res, case=Path(truth_dir).resolve().name if c == "." else c, mesh=k, block=b))

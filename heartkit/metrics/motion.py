@@ -214,28 +214,6 @@ def ejection_fraction(volumes) -> float:
     return float(1.0 - v.min() / v.max())
 
 
-def _blocks(folder: Path, kind: str, layout) -> list[int]:
-    tmpl = layout.pred_mesh if kind == "V" else layout.pred_mesh_s
-    rx = re.compile("^" + re.escape(tmpl).replace(re.escape("{block}"), r"(\d+)") + "$")
-    if not folder.is_dir():
-        return []
-    return sorted(int(m.group(1)) for m in (rx.match(p.name) for p in folder.iterdir()) if m)
-
-
-def _resolve_block(folder: Path, kind: str, block: int, layout) -> int:
-    """A block number of the file names: ``block >= 1`` as is, ``block < 0`` counts from the last one written."""
-    if isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block == 0:
-        raise InputError(f"block: expected a block number >= 1 or a negative index (-1 = last), got {block!r}")
-    if block > 0:
-        return int(block)
-    have = _blocks(folder, kind, layout)
-    if not have:
-        raise MissingFileError(f"{folder}: holds no predicted {kind} mesh ({layout.pred_file(kind, 1)} ...)")
-    if -block > len(have):
-        raise InputError(f"block: {block} but {folder} holds only blocks {have}")
-    return have[block]
-
-
 def _rel(p: float, t: float) -> float:
     return abs(p - t) / t if np.isfinite(p) and np.isfinite(t) and t > 0 else math.nan
 
@@ -282,7 +260,7 @@ def evaluate_series(pred_series_dir, truth_series_dir, block: int = -1, kind: st
         raise MissingFileError(f"{truth_root}: not a series (no phase_XX folders holding {layout.truth_labels})")
     if not pred_root.is_dir():
         raise MissingFileError(f"{pred_root}: no such prediction folder")
-    b = _resolve_block(pred_root / phases[0], kind, block, layout)
+    b = layout.resolve_block(pred_root / phases[0], kind, block)
     files = [pred_root / ph / layout.pred_file(kind, b) for ph in phases]
     for f in files:
         if not f.exists():
