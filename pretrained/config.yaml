@@ -1,8 +1,8 @@
 # resolved heartkit training config (every value the run used)
 data:
-  train: [/work/main/runs/ship45/data/train_ct, /work/main/runs/ship45/data/train_mr,
-    /work/main/runs/ship45/data/train_crop]
-  val: [/work/main/runs/ship45/data/val_ct, /work/main/runs/ship45/data/val_mr, /work/main/runs/ship45/data/val_4d]
+  train: [runs/ship45/data/train_ct, runs/ship45/data/train_mr,
+    runs/ship45/data/train_crop]
+  val: [runs/ship45/data/val_ct, runs/ship45/data/val_mr, runs/ship45/data/val_4d]
   size: 64
   fit: max
   modality: null
@@ -27,7 +27,7 @@ augment:
   crop_prob: 0.1
   crop_start: [0.0, 0.3333]
   crop_end: [0.75, 1.0]
-space: /work/main/runs/ship45/space.npz
+space: runs/ship45/space.npz
 model:
   input_size: 64
   in_channels: 1

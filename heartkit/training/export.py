@@ -41,6 +41,9 @@ def export_run(run_dir, dest, metrics: dict, extras=(), keep=("README.md", "loca
         for f in ("config.yaml", "log.csv", "loss_curve.png"):
             if (run_dir / f).exists():
                 shutil.copyfile(run_dir / f, tmp / f)
+        if (tmp / "config.yaml").exists():  # paths of the machine it was trained on, relative to where it ran
+            cfg = tmp / "config.yaml"
+            cfg.write_text(cfg.read_text().replace(str(Path.cwd().resolve()) + "/", ""))
         for x in map(Path, extras):
             if x.is_dir():
                 shutil.copytree(x, tmp / x.name)
