@@ -70,3 +70,7 @@ def test_notebook_04_solutions_run():
     assert m and float(m.group(1)) < 1e-12
     m = re.search(r"max \|W 1 - 1\| = ([0-9.e+-]+) \| linear precision \(mm\): ([0-9.e+-]+)", text)
     assert m and float(m.group(1)) < 1e-12 and float(m.group(2)) < 1e-9
+    # exercise 4: the handles fitted to a phantom's truth: far above the template at rest, 600 above 75
+    wh = {k.strip(): float(v) for k, v in re.findall(r"^(.+?)\s+WH Dice ([0-9.]+) \|", text, flags=re.M)}
+    assert wh["75+600 handles"] > wh["75 handles"] > wh["template at rest"] + 0.2, wh
+    assert wh["75+600 handles"] > 0.9, wh

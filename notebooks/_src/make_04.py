@@ -396,6 +396,12 @@ cells = [
        $3\times 3\times 4$ lattice on the template's bounding box padded by 5 % per side, and compare with
        `FreeFormDeformation(V0, lattice=(3, 3, 4)).weights`. Then check partition of unity and linear
        precision of your weights.
+    4. **Predict, then check: how many handles does this heart need?** Fit the handles of `bih2` to the true
+       surface of a phantom (`data_synthetic/ct/case_000/truth.vtp`) with `heartkit.space.fit_handles`: the 75
+       set alone, then the 75 set followed by the 600 set (docs/method.md §8.4; use `smooth=0.02`, a light
+       membrane, since the truth is clean). No network is involved: this is the best any network could do
+       with these handles. Before you run it: how much whole-heart Dice will the 525 extra handles add, and
+       which structure will gain most? Score each fit with `heartkit.metrics.evaluate_case`.
     """),
 ]
 
@@ -491,6 +497,48 @@ solutions = [
     print("max |W 1 - 1| =", np.abs(W_mine.sum(1) - 1).max(), "| linear precision (mm):",
           np.abs(W_mine @ ctrl - V0).max() * mm)
     print(f"smallest weight {W_mine.min():.2e}: every control moves every vertex")
+    """),
+    md(r"""
+    ## Exercise 4 · How many handles does this heart need?
+
+    The fit works in the grid frame of the cube the network would read for the image (`Cube.for_image`); its
+    targets are the true surface's vertices per structure (`surface_targets`). Each fitted mesh is still
+    $V = WP$ on the template, so it is scored like a prediction.
+    """),
+    code("""
+    import heartkit
+    from heartkit.frames import Cube
+    from heartkit.io import read_nifti
+    from heartkit.metrics.evaluate import evaluate_case
+    from heartkit.space.fit import fit_handles
+    from heartkit.space.targets import surface_targets
+    from heartkit.template import Template
+
+    case = Path(heartkit.__file__).resolve().parents[1] / "data_synthetic" / "ct" / "case_000"
+    labels, affine = read_nifti(case / "label.nii.gz")
+    cube = Cube.for_image(labels.shape, affine, 64)
+    targets = surface_targets(case / "truth.vtp", cube)
+    at_rest = template.to_polydata("world")
+    scores = {"template at rest": evaluate_case(at_rest, labels, affine, metrics=["dice"])["dice"]}
+    for counts in [(75,), (75, 600)]:
+        fit = fit_handles(bih2, targets, counts=counts, smooth=0.02)
+        t = template
+        fitted = Template(fit.vertices, t.faces, t.region, t.face_region, t.cap_id, t.wall_id,
+                          cube, t.caps, t.name).to_polydata("world")
+        name = "+".join(map(str, counts)) + " handles"
+        scores[name] = evaluate_case(fitted, labels, affine, metrics=["dice"])["dice"]
+        print(f"{name}: fit residual {fit.residual * cube.extent / 2:.2f} mm in {fit.seconds:.1f} s")
+    for name, d in scores.items():
+        print(f"{name:18s} WH Dice {d['WH']:.3f} | " + ", ".join(f"{k} {v:.2f}" for k, v in d.items() if k != "WH"))
+    gain = {k: scores["75+600 handles"][k] - scores["75 handles"][k] for k in scores["75 handles"] if k != "WH"}
+    print("largest gain from the 600 set:", max(gain, key=gain.get), "| smallest:", min(gain, key=gain.get))
+    """),
+    md(r"""
+    Read the three rows: the template at rest overlaps the phantom only roughly, the 75 handles carry it most
+    of the way (size, place and the coarse shape of every structure), and the 600 set adds the rest. The last
+    line names the structure whose *shape*, not only its size, differs most from the template's, and the one
+    the coarse set already fitted. `make demo` reports the same ceiling over its validation subjects
+    (`metrics.json["ceiling"]`), and docs/method.md §8.4 gives it at 150 and 300 handles too.
     """),
 ]
 
