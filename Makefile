@@ -24,7 +24,7 @@ study: $(STAMP)
 	$(BIN)/heartkit study --out runs/study
 
 test: $(STAMP)
-	HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2
+	HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2 --dist worksteal
 
 # The numerics-sensitive tests (marker `numerics`, tests/conftest.py) once more under other CPU kernels:
 # PyTorch's scalar kernels, OpenBLAS's Sandybridge kernels (AVX, no FMA), MKL without AVX2, one thread per

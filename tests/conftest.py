@@ -69,7 +69,15 @@ NUMERICS = {
 }
 
 
+#: the slowest modules (measured with --durations), started first: on two workers the suite's wall time is
+#: then about half its total, instead of the slowest module's minutes added at the end of the run
+SLOW_FIRST = ["test_study_run", "test_notebook_07", "test_demo", "test_prediction_fresh", "test_notebook_04_browser",
+              "test_select_on_val", "test_notebook_02", "test_notebook_06", "test_notebook_08"]
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if Path(str(item.fspath)).stem in NUMERICS:
             item.add_marker(pytest.mark.numerics)
+    rank = {m: i for i, m in enumerate(SLOW_FIRST)}
+    items.sort(key=lambda it: rank.get(Path(str(it.fspath)).stem, len(rank)))  # stable: module order kept
