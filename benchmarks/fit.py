@@ -30,7 +30,6 @@ def main(argv=None) -> int:
     from heartkit.space import default_space
     from heartkit.space.fit import _factor, fit_handles
     from heartkit.space.targets import label_targets
-    from heartkit.template.core import Template
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=6, help="ICP rounds per handle set (default 6, as predict)")
@@ -60,8 +59,7 @@ def main(argv=None) -> int:
         t_targets.append(time.perf_counter() - t)
         r = fit_handles(space, tg, rounds=args.rounds)
         t_fit.append(r.seconds)
-        tm = space.template
-        m = Template(r.vertices, tm.faces, tm.region, tm.face_region, tm.cap_id, tm.wall_id, cube, tm.caps).to_polydata("world")
+        m = space.template.moved(r.vertices, cube).to_polydata("world")
         dice.append(evaluate_case(m, lab, aff, metrics=["dice"])["dice"]["WH"])
     ref = float(np.median(refs))
     print(f"cases: {len(cases)}; space: {space.template.n_vertices} vertices, handle sets {space.counts}; rounds {args.rounds}")

@@ -20,7 +20,6 @@ from ..frames import Cube
 from ..io import read_nifti
 from ..space.fit import fit_handles
 from ..space.targets import surface_targets
-from ..template.core import Template
 from .evaluate import evaluate_case
 from .motion import ejection_fraction, mesh_volumes_ml, phase_folders, truth_volumes_ml
 
@@ -52,9 +51,7 @@ def fit_truth(space, case, counts, rounds: int = 10, size: int = 64, smooth: flo
     lab, aff = read_nifti(case / "label.nii.gz")
     cube = Cube.for_image(lab.shape, aff, size)
     res = fit_handles(space, surface_targets(case / "truth.vtp", cube), counts=counts, rounds=rounds, smooth=smooth)
-    t = space.template
-    mesh = Template(res.vertices, t.faces, t.region, t.face_region, t.cap_id, t.wall_id, cube, t.caps,
-                    t.name).to_polydata(frame="world")
+    mesh = space.template.moved(res.vertices, cube).to_polydata(frame="world")
     return mesh, res, lab, aff
 
 

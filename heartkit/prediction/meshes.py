@@ -23,7 +23,7 @@ def to_world_mesh(vertices_grid, template: Template, cube: Cube, faces=None):
     if faces is not None:
         t = Template(np.asarray(vertices_grid), faces, t.region, t.face_region, t.cap_id, t.wall_id, cube, t.caps, t.name)
     else:
-        t = Template(np.asarray(vertices_grid), t.faces, t.region, t.face_region, t.cap_id, t.wall_id, cube, t.caps, t.name)
+        t = t.moved(vertices_grid, cube)
     mesh = t.to_polydata(frame="world")
     mesh.point_data["GlobalNodeID"] = np.arange(1, t.n_vertices + 1, dtype=np.int32)
     return mesh

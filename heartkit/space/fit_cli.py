@@ -28,7 +28,6 @@ from ..io import atomic_write_json, read_nifti
 from ..io.atomic import atomic_dir, atomic_path
 from ..io.mesh import write_mesh
 from ..labels import STRUCTURES, VARIANTS
-from ..template.core import Template
 from .container import DeformationSpace
 from .defaults import default_space
 from .fit import fit_handles
@@ -99,7 +98,7 @@ def run(args) -> int:
         "frame": "mesh.vtp: world mm (RAS); handles.npz: grid frame of cube",
     }
     t = space.template
-    fitted = Template(res.vertices, t.faces, t.region, t.face_region, t.cap_id, t.wall_id, cube, t.caps, t.name)
+    fitted = t.moved(res.vertices, cube)
     with atomic_dir(args.out, overwrite=args.overwrite) as tmp:
         mesh = fitted.to_polydata(frame="world")
         mesh.point_data["GlobalNodeID"] = np.arange(1, t.n_vertices + 1, dtype=np.int32)

@@ -80,6 +80,12 @@ class Template:
             raise InputError("template: has no cube, so its world coordinates are unknown")
         return grid_to_world(self.vertices, self.cube)
 
+    def moved(self, vertices, cube: Cube | None = None) -> "Template":
+        """The same template (faces, structures, caps, ids) at other ``(n, 3)`` vertex positions, grid frame of
+        ``cube`` (default: this template's cube): a prediction or a fit of it."""
+        return Template(np.asarray(vertices, np.float64), self.faces, self.region, self.face_region, self.cap_id,
+                        self.wall_id, self.cube if cube is None else cube, self.caps, self.name)
+
     def to_polydata(self, frame: str = "grid"):
         """A ``pyvista.PolyData`` with point ``RegionId`` and cell ``RegionId``, ``Face_ID``, ``Side_ID``."""
         import pyvista as pv
