@@ -64,7 +64,56 @@ def inject_parameters(nb, parameters: dict):
     return nb
 
 
-def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None) -> "nbformat.NotebookNode":  # noqa: F821
+CAPTURE_MARK = "heartkit-test-capture:"
+_CAPTURE_CELL = r"""
+import json as _json
+import numpy as _np
+
+def _plain(o):
+    if isinstance(o, dict):
+        return {str(k): _plain(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_plain(v) for v in o]
+    if isinstance(o, _np.ndarray):
+        return o.tolist()
+    if isinstance(o, _np.generic):
+        return o.item()
+    return o
+
+print(%r + _json.dumps(_plain({%s})))
+"""
+
+
+def add_capture(nb, capture: dict):
+    """Append a cell tagged ``test-capture`` that prints ``{name: eval(expression)}`` as JSON (numpy made plain).
+
+    The tests read a notebook's values this way (:func:`captured`) instead of files the notebook writes for
+    them; the student's notebook holds nothing of it."""
+    import nbformat
+
+    body = ", ".join(f"{k!r}: ({v})" for k, v in capture.items())
+    cell = nbformat.v4.new_code_cell(_CAPTURE_CELL % (CAPTURE_MARK, body))
+    cell.metadata["tags"] = ["test-capture"]
+    cell.id = "test-capture"
+    nb.cells.append(cell)
+    return nb
+
+
+def captured(nb) -> dict:
+    """The values :func:`add_capture`'s cell printed in an executed notebook (fails when it printed nothing)."""
+    import json
+
+    for c in nb.cells:
+        if "test-capture" in c.get("metadata", {}).get("tags", []):
+            for o in c.get("outputs", []):
+                for line in o.get("text", "").splitlines():
+                    if line.startswith(CAPTURE_MARK):
+                        return json.loads(line[len(CAPTURE_MARK):])
+    raise AssertionError("the notebook printed no captured values (did the capture cell run?)")
+
+
+def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None,
+                 capture: dict | None = None) -> "nbformat.NotebookNode":  # noqa: F821
     """Run ``notebooks/<name>`` with ``HEARTKIT_FAST=1`` in its folder; return the executed notebook.
 
     Args:
@@ -72,6 +121,8 @@ def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None) 
         timeout: seconds per cell.
         parameters: optional ``{name: value}`` assigned in a cell inserted right after the notebook's cell
             tagged ``parameters`` (values are written with ``repr``).
+        capture: optional ``{name: expression}`` evaluated in the notebook's kernel after its last cell;
+            read them with :func:`captured`.
     """
     import nbformat
 
@@ -79,11 +130,17 @@ def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None) 
     env = dict(os.environ, HEARTKIT_FAST="1", HEARTKIT_NO_PROGRESS="1", MPLBACKEND="Agg",
                VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow", PYVISTA_OFF_SCREEN="true")
     with tempfile.TemporaryDirectory() as d:
-        env = guarded_env(env, Path(d) / "network.log")
+        # the notebook's scratch folders (tempfile.mkdtemp) land here and go with it: a course notebook keeps its
+        # scratch folder for the student's exercises, a test run must not leave it behind
+        (Path(d) / "tmp").mkdir()
+        env = guarded_env(dict(env, TMPDIR=str(Path(d) / "tmp")), Path(d) / "network.log")
         src = path
-        if parameters:
+        if parameters or capture:
+            nb = nbformat.read(path, as_version=4)
+            nb = inject_parameters(nb, parameters) if parameters else nb
+            nb = add_capture(nb, capture) if capture else nb
             src = Path(d) / ("in_" + path.name)
-            nbformat.write(inject_parameters(nbformat.read(path, as_version=4), parameters), src)
+            nbformat.write(nb, src)
         out = Path(d) / path.name
         proc = subprocess.run([sys.executable, "-c", _RUNNER, str(src), str(out), str(timeout), str(path.parent)],
                               env=env, capture_output=True, text=True, timeout=timeout + 120)
@@ -99,7 +156,7 @@ def output_text(nb) -> str:
     """All text an executed notebook printed or displayed (stream text, text/plain, text/markdown), joined."""
     out = []
     for c in nb.cells:
-        if c.cell_type != "code":
+        if c.cell_type != "code" or _is_capture(c):
             continue
         for o in c.get("outputs", []):
             out.append(o.get("text", ""))
@@ -110,7 +167,11 @@ def output_text(nb) -> str:
 
 def code_outputs(nb) -> list:
     """Every output of every code cell of an executed notebook, in order."""
-    return [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+    return [o for c in nb.cells if c.cell_type == "code" and not _is_capture(c) for o in c.get("outputs", [])]
+
+
+def _is_capture(cell) -> bool:
+    return "test-capture" in cell.get("metadata", {}).get("tags", [])
 
 
 def number(pattern: str, text: str) -> float:
@@ -140,10 +201,10 @@ def problems(nb) -> list:
     return out
 
 
-def run_checked(name: str, parameters: dict | None = None, timeout: int = 600):
+def run_checked(name: str, parameters: dict | None = None, timeout: int = 600, capture: dict | None = None):
     """Run a notebook (:func:`run_notebook`, the network blocked) and fail if any cell shows a traceback or
     writes to stderr; returns ``(nb, outputs, text)``."""
-    nb = run_notebook(name, timeout=timeout, parameters=parameters)
+    nb = run_notebook(name, timeout=timeout, parameters=parameters, capture=capture)
     bad = problems(nb)
     assert not bad, f"{name}:\n" + "\n".join(bad)
     return nb, code_outputs(nb), output_text(nb)

@@ -1,36 +1,41 @@
 """Notebook 04 (exploring handle deformation) and its solutions run, and their numbers say what the text says.
 
 Both run on a coarser tet mesh, k = 3 with 75 handles only and no extra fine lattice (injected after the
-cell tagged ``parameters``). The notebook writes its tables to ``RESULTS/nb04.json``; the test points
-``RESULTS`` at a temporary folder and reads that file.
+cell tagged ``parameters``). The test reads the tables from the executed notebook's own variables
+(``nbrun.captured``), not from a file the notebook writes for it.
 """
 
 from __future__ import annotations
 
-import json
 import re
 
 import pytest
 
-from nbrun import run_checked
+from nbrun import captured, run_checked
 
 SMALL = {"TET_VERTICES": 5000, "UNION_RESOLUTION": 64, "UNION_VERTICES": 3000, "K3_COUNTS": (75,), "FIT_LATTICE": 0}
 
 
-def _run(name, **extra):
-    nb, outs, text = run_checked(name, {**SMALL, **extra})
-    return outs, text
+#: the notebook's tables, read from its kernel after the last cell
+TABLES = {"parameters": '{"tet_vertices": TET_VERTICES, "k3_counts": list(K3_COUNTS), "fit_lattice": FIT_LATTICE}',
+          "locality": "locality", "fit": "fit", "weights": "weights_stats",
+          "lv_swap": '{"linear_precision": lv_space.meta["linear_precision"], "same_P_diff_mm": swap_diff}'}
+
+
+def _run(name, capture=None):
+    nb, outs, text = run_checked(name, SMALL, capture=capture)
+    return nb, outs, text
 
 
 @pytest.mark.notebook
-def test_notebook_04_runs(tmp_path):
-    outs, text = _run("04_exploring_handle_deformation.ipynb", RESULTS=str(tmp_path))
+def test_notebook_04_runs():
+    nb, outs, text = _run("04_exploring_handle_deformation.ipynb", capture=TABLES)
     pngs = [o for o in outs if "image/png" in o.get("data", {})]
     # pictures: the explorer, two comparison figures, the LV swap (the original release's LV template is
     # interoperability, tested in tests/test_space_shared.py)
     assert len(pngs) >= 4
     assert "SUMMARY" not in text
-    s = json.loads((tmp_path / "nb04.json").read_text())
+    s = captured(nb)
     assert s["parameters"]["tet_vertices"] == 5000 and s["parameters"]["k3_counts"] == [75]
     loc = s["locality"]
     b75, f64 = loc["biharmonic k=2, 75"], loc["FFD 4x4x4 (64)"]
@@ -57,7 +62,7 @@ def test_notebook_04_runs(tmp_path):
 
 @pytest.mark.notebook
 def test_notebook_04_solutions_run():
-    outs, text = _run("solutions/04_exploring_handle_deformation_solutions.ipynb")
+    nb, outs, text = _run("solutions/04_exploring_handle_deformation_solutions.ipynb")
     # exercise 1: k = 3 spreads further than k = 2; the apex handle is the apex vertex
     r = {int(k): (float(a), float(b), float(w)) for k, a, b, w in
          re.findall(r"k=(\d), 75 handles: moved ([0-9.]+) %, far ([0-9.]+) mm, grad [0-9.]+, W\[apex, handle\] ([0-9.]+)", text)}

@@ -65,7 +65,7 @@ NUMBERS = ("01", "02", "03", "04", "05", "06", "07", "08")
 DEFAULT = ("04",)  # what runs when HEARTKIT_BROWSER_NOTEBOOKS is unset (CI)
 MIN_VIEWS = {"04": 1}  # trame views a notebook must show at least (0 when not listed)
 #: what a notebook's own test module injects besides its SMALL: the folders it writes to (here in ``work``)
-EXTRA = {"04": lambda work: {"RESULTS": str(work / "results")}, "08": lambda work: {"OUT": str(work / "out")}}
+EXTRA = {"08": lambda work: {"OUT": str(work / "out")}}
 CELL_TIMEOUT = 900  # s: the longest a cell may run (the small parameters take ~30-120 s a notebook under nbclient)
 SKIP_HINT = "or set HEARTKIT_NO_BROWSER=1 to skip the browser test on purpose"
 BLANK_STD = 2.0  # grey levels: a view whose screenshot varies less than this shows nothing

@@ -14,8 +14,7 @@ import pytest
 from conftest import ROOT
 from nbrun import run_checked
 
-SMALL = {"CASES_PER_SPLIT": {"ct": 2, "mr": 1, "ct_cropped": 1}, "KINDS": ("S",), "WIDE_SIZE": 64, "THREADS": 1,
-         "MINI_ARMS": ("ffd",), "MINI_MINUTES": 0.02}
+SMALL = {"CASES_PER_SPLIT": {"ct": 2, "mr": 1, "ct_cropped": 1}, "KINDS": ("S",), "WIDE_SIZE": 64, "THREADS": 1}
 
 
 def _run(name, parameters=None):
@@ -72,14 +71,6 @@ def test_notebook_07_runs_and_its_metrics_are_consistent():
     m = re.search(r"whole-heart Dice: whole field ([\d.]+), heart region ([\d.]+)", text)
     assert m and float(m.group(2)) > float(m.group(1))
     assert sum("image/png" in o.get("data", {}) for o in outs) >= 7
-    # section 8: the miniature study trained ours and the injected arm and wrote its report
-    mini = re.findall(r"^(ours|ffd)\s*: WH Dice CT ([\d.]+), MR ([\d.]+); (\d+) steps", text, flags=re.M)
-    assert sorted(a for a, *_ in mini) == ["ffd", "ours"] and all(int(st) >= 1 for *_, st in mini), mini
-    assert all(0.0 <= float(ct) <= 1.0 for _, ct, _, _ in mini)
-    assert re.search(r"report: .*mini_study/report.md", text)
-    study = ROOT / "results" / "study" / "metrics.json"
-    if study.exists():  # the committed study is read, its findings shown
-        assert "made by: heartkit study" in text and "Paper:" in text and "Here:" in text
 
 
 @pytest.mark.notebook

@@ -1,45 +1,61 @@
 """Notebook 08 (simulation meshes) and its solutions run top to bottom, and their numbers say what the text says.
 
 Both run with a coarse tet edge and few frames (injected after the cell tagged ``parameters``), on the
-committed 10-phase series and pretrained model. The notebook writes its key numbers to
-``OUT/nb08_results.json`` and its predicted phases to ``OUT/phases.npz``; the solutions start from the latter.
+committed 10-phase series and pretrained model. The test reads the key numbers from the executed notebook's
+variables (``nbrun.captured``); the notebook writes its predicted phases to ``OUT/phases.npz``, where the
+solutions start.
 """
 
 from __future__ import annotations
 
-import json
 import re
 import time
 
 import pytest
 
-from nbrun import code_outputs as _outputs, output_text, problems, run_notebook
+from nbrun import captured, code_outputs as _outputs, output_text, problems, run_notebook
 
 SMALL = {"FRAMES": 10, "EDGE_MM": 6.0, "PHASE_STEP": 2}
+#: the numbers the checks read, evaluated in the notebook's kernel after its last cell
+SUMMARY = """{
+    "templates": list(results_all),
+    "frames": FRAMES, "edge_mm": EDGE_MM,
+    "truth": {"lv_ed_ml": float(true_lv.max()), "lv_es_ml": float(true_lv.min()), "lv_ef": float(ef_true),
+              "es_phase": int(USED[np.argmin(true_lv)]), "series_es_phase": int(np.argmin([v["LV"] for v in subject["volumes_ml_by_phase"]]))},
+    "phases_used": USED,
+    **{kind: {"faces": r.face_names, "face_triangles": {nm: int((r.face_id == k).sum()) for k, nm in enumerate(r.face_names, 1)},
+              "tets": int(r.quality["tets"]), "min_dihedral_deg": r.quality["min_dihedral_deg"],
+              "ed_ml": float(r.volumes_ml.max()), "es_ml": float(r.volumes_ml.min()),
+              "ef": float((r.volumes_ml.max() - r.volumes_ml.min()) / r.volumes_ml.max()),
+              "min_phase": int(USED[np.argmin(r.phase_volumes_ml)]), "phase_volumes_ml": r.phase_volumes_ml.tolist(),
+              "gcl_max_rel": float(gcl_check(r.motion, r.faces, r.times, eps)[2].max()),
+              "self_intersections_after": r.quality["self_intersections"]["after"],
+              "files": sorted(str(p.relative_to(folders[kind])) for p in folders[kind].rglob("*") if p.is_file())}
+       for kind, r in results_all.items()},
+}"""
 
 
-def _run(name, out):
+def _run(name, out, capture=None):
     """Run a notebook with the small parameters (network blocked): ``(outputs, text, seconds)``; no traceback
     and no stderr output allowed."""
     t0 = time.perf_counter()
-    nb = run_notebook(name, timeout=300, parameters=dict(SMALL, OUT=str(out)))
+    nb = run_notebook(name, timeout=300, parameters=dict(SMALL, OUT=str(out)), capture=capture)
     secs = time.perf_counter() - t0
     bad = problems(nb)
     assert not bad, f"{name}:\n" + "\n".join(bad)
-    return _outputs(nb), output_text(nb), secs
+    return _outputs(nb), output_text(nb), secs, (captured(nb) if capture else None)
 
 
 @pytest.fixture(scope="module")
 def notebook(tmp_path_factory):
     out = tmp_path_factory.mktemp("nb08") / "out"
-    outs, text, secs = _run("08_simulation_meshes.ipynb", out)
-    return out, outs, text, secs
+    outs, text, secs, values = _run("08_simulation_meshes.ipynb", out, capture={"summary": SUMMARY})
+    return out, outs, text, secs, values["summary"]
 
 
 @pytest.mark.notebook
 def test_notebook_08_runs_and_its_checks_hold(notebook):
-    out, outs, text, secs = notebook
-    r = json.loads((out / "nb08_results.json").read_text())
+    out, outs, text, secs, r = notebook
     assert r["frames"] == SMALL["FRAMES"] and r["edge_mm"] == SMALL["EDGE_MM"]
     assert r["templates"] == ["lv", "lh"]
     # faces and ids: wall + the caps, each with triangles, and the svMultiPhysics files for each
@@ -77,7 +93,7 @@ def test_notebook_08_runs_and_its_checks_hold(notebook):
 @pytest.mark.notebook
 def test_notebook_08_solutions_run(notebook):
     out = notebook[0]
-    outs, text, secs = _run("solutions/08_simulation_meshes_solutions.ipynb", out)
+    outs, text, secs, _ = _run("solutions/08_simulation_meshes_solutions.ipynb", out)
     # exercise 1: more tets than V / a, and halving the edge multiplies them by less than 8
     m = re.search(r"multiplied the tet count by ([0-9.]+)", text)
     assert m and 1.5 < float(m.group(1)) < 8.0

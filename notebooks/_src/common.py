@@ -49,6 +49,34 @@ def write(cells, name: str) -> Path:
     return path
 
 
+def before_you_start(prerequisites: str, first_run: str):
+    """The header block every course notebook has after its goals: what to read first and what its first run
+    builds and caches (the run time with the defaults is printed by the notebook's last cell)."""
+    return md(f"""
+    **Before you start.**
+
+    * *Prerequisites:* {prerequisites}
+    * *What the first run builds:* {first_run}
+    * *Run time:* the last cell prints how long this notebook took with the parameters it ran with; the
+      sizes and iteration counts all sit in the cell tagged `parameters` below.
+    """)
+
+
+def clock_start():
+    """The cell right after the parameters that starts the notebook's clock (read by :func:`clock_end`)."""
+    return code("""
+    import time as _time
+    _T0 = _time.perf_counter()                       # this notebook's clock (its last cell reads it)
+    """)
+
+
+def clock_end():
+    """The notebook's last cell: how long the run took, with the parameters it ran with."""
+    return code("""
+    print(f"this notebook ran for {(_time.perf_counter() - _T0) / 60:.1f} min")
+    """)
+
+
 def parameters(text: str):
     """A code cell tagged ``parameters`` (papermill's convention): the notebook's knobs, which a runner may override."""
     c = code(text)

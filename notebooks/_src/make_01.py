@@ -15,7 +15,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import code, md, parameters, write  # noqa: E402
+from common import before_you_start, clock_end, clock_start, code, md, parameters, write  # noqa: E402
 
 # --------------------------------------------------------------------------- cells both notebooks use
 
@@ -64,7 +64,10 @@ cells = [
 
     The next cell holds the notebook's size knobs: a smaller `SIZE` is quicker and coarser.
     '''),
+    before_you_start('none. Python with numpy and matplotlib is enough; `make install` (see the README) sets up the kit.',
+                     'nothing on disk that stays: every phantom is generated in memory from its seed, and the cohort of the last section goes to a temporary folder that is removed.'),
     parameters(PARAMETERS),
+    clock_start(),
     code(SETUP),
     # [2]
     md(r'''
@@ -386,6 +389,18 @@ cells = [
         print(sorted(p.name for p in (out / "case_000").iterdir()))
     '''),
     md(r"""
+    ## What to take away
+
+    * `generate_subject(seed, ...)` is the whole generator: the same seed gives the same heart, image, labels and
+      true surface on any machine, so every experiment of the course can be repeated exactly.
+    * Seven structures (Myo, LA, LV, RA, RV, Ao, PA) with labels 1-7; the true surface `truth.vtp` is in world mm
+      (RAS), always of the whole, uncropped heart.
+    * Subjects differ the way adults do: sizes, volumes and angles are drawn from published reference values,
+      and each static subject sits at its own phase of the cycle.
+    * Scanners differ too: field of view, voxel sizes, axis codes, CT contrast, MR bias fields. Everything
+      downstream goes through the image's affine, never through the array's axes.
+    """),
+    md(r"""
     ## Exercises
 
     Worked solutions: `solutions/01_synthetic_hearts_solutions.ipynb`.
@@ -402,6 +417,7 @@ cells = [
        `phase_es`, and compare it with the volumes measured from the label maps above. Where is the
        difference largest?
     """),
+    clock_end(),
 ]
 
 # --------------------------------------------------------------------------- the solutions notebook

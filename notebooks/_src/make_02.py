@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import code, md, parameters, write  # noqa: E402
+from common import before_you_start, clock_end, clock_start, code, md, parameters, write  # noqa: E402
 
 
 # --------------------------------------------------------------------------- cells both notebooks use
@@ -150,7 +150,10 @@ cells = [
     5. see the **wall rings** (`Side_ID`) next to each cap and why the cap losses need them;
     6. exercises, with worked solutions in `solutions/02_building_a_template_solutions.ipynb`.
     """),
+    before_you_start('notebook 01 (the phantom, its label map and its affine).',
+                     "a template, its caps files and surfaces in the notebook's scratch folder `WORK`; nothing is cached."),
     parameters(PARAMETERS),
+    clock_start(),
     code(SETUP),
     md(r"""
     ## 1 · A label map, as a user has it
@@ -737,7 +740,20 @@ cells = [
     On the template itself, the walls meet their caps with a mean $\lvert\cos\rvert$ of about 0.1–0.3, not 0:
     the blur and the smoothing round the rim. These terms push predicted caps towards flat ends and square
     walls during training.
+    """),
+    md(r"""
+    ## What to take away
 
+    * A template is one closed surface per structure: mask, Gaussian blur, marching cubes, windowed-sinc
+      smoothing, decimation. `build_template` does these steps; section 2 does them by hand.
+    * The template lives in the **grid frame** $[-1, 1]^3$ of a cube around the heart, so the network's inputs,
+      outputs and losses never see millimetres; the cube maps back to world mm.
+    * Caps (`Face_ID`) are flat vessel ends and wall rings (`Side_ID`) the band next to them: a simulation
+      needs both. They come from a caps file (world mm or the original's `[0, 1]` frame) or from the labels
+      alone (`caps="auto"`).
+    * `heartkit template` on the command line does the same from a label volume.
+    """),
+    md(r"""
     ## 6 · Exercises
 
     Worked solutions: `notebooks/solutions/02_building_a_template_solutions.ipynb`.
@@ -756,9 +772,17 @@ cells = [
        surface with it, and check it against heartkit: every candidate of `cap_candidates` should sit on a
        flat spot ($\varphi \ge 0.97$) that faces background.
     """),
-    code(r"""
-    shutil.rmtree(WORK, ignore_errors=True)          # the scratch folder (comment out to keep the files)
+    md(r"""
+    ## When you are done
+
+    Everything this notebook wrote sits in its own scratch folder, `WORK` (named `heartkit_nb02_...` in your
+    temporary folder); the exercises above use it, so it is kept. Remove it when you no longer need it:
     """),
+    code(r"""
+    print("scratch folder:", WORK)
+    # shutil.rmtree(WORK)                            # uncomment to remove it
+    """),
+    clock_end(),
 ]
 
 # --------------------------------------------------------------------------- the solutions notebook
@@ -1013,6 +1037,16 @@ solutions = [
     """),
     code(r"""
     shutil.rmtree(WORK, ignore_errors=True)          # the scratch folder (comment out to keep the files)
+    """),
+    md(r"""
+    ## When you are done
+
+    Everything this notebook wrote sits in its own scratch folder, `WORK` (named `heartkit_nb02_...` in your
+    temporary folder); the exercises above use it, so it is kept. Remove it when you no longer need it:
+    """),
+    code(r"""
+    print("scratch folder:", WORK)
+    # shutil.rmtree(WORK)                            # uncomment to remove it
     """),
 ]
 

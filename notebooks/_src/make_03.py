@@ -21,9 +21,67 @@ from common import code, md, parameters, write  # noqa: E402
 # --------------------------------------------------------------------------- cells both notebooks use
 
 PARAMETERS = '''
+LINE_NODES = 301         # nodes of the line of section 0 (on [0, 1])
+GRID = 41                # nodes per side of the square of section 0 (GRID x GRID)
 SUBDIVISIONS = 3         # icosphere subdivisions of the egg's surface (2: 162 vertices, 3: 642)
 MAX_TET_VOLUME = 0.002   # largest tetrahedron TetGen may make (the egg is about 2 units long)
 N_HANDLES = 40           # control handles, farthest-point sampled on the surface
+'''
+
+KHARMONIC = '''
+def differences(m):
+    """G, (m-1) x m: first differences along a path of m nodes, (G w)_e = w_(e+1) - w_e."""
+    return sp.diags([-np.ones(m - 1), np.ones(m - 1)], [0, 1], shape=(m - 1, m), format="csr")
+
+
+def grid_differences(m):
+    """G: first differences along both axes of an m x m grid (node c + m r sits at column c, row r)."""
+    D, I = differences(m), sp.identity(m, format="csr")
+    return sp.vstack([sp.kron(I, D), sp.kron(D, I)]).tocsr()
+
+
+def k_energies(G):
+    """{k: L^k} for k = 1, 2, 3, where L = G^T G is the graph Laplacian of the path or the grid."""
+    Lg = (G.T @ G).tocsr()
+    return {1: Lg, 2: (Lg @ Lg).tocsr(), 3: (Lg @ Lg @ Lg).tocsr()}
+
+
+def k_harmonic(A, handles):
+    """One column per handle: the w minimising w^T A w with w = 1 at that handle, 0 at the others.
+
+    The free nodes f solve A_ff w_f = -A_fh w_h, for every handle at once."""
+    m = A.shape[0]
+    free = np.setdiff1d(np.arange(m), handles)
+    Wk = np.zeros((m, len(handles)))
+    Wk[handles, np.arange(len(handles))] = 1.0
+    Wk[free] = -sla.splu(A[free][:, free].tocsc()).solve(A[free][:, handles].toarray())
+    return Wk
+
+
+def line(nodes, positions):
+    """Nodes on [0, 1], the handle nodes nearest to `positions`, and {k: weights, one column per handle}."""
+    x = np.linspace(0.0, 1.0, nodes)
+    h = np.rint(np.asarray(positions) * (nodes - 1)).astype(int)
+    return x, h, {k: k_harmonic(A, h) for k, A in k_energies(differences(nodes)).items()}
+
+
+def square(m, positions):
+    """Nodes of an m x m grid on [0, 1]^2, the handle nodes nearest to `positions`, and {k: weights}."""
+    g = np.linspace(0.0, 1.0, m)
+    xy = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    h = np.array([np.argmin(np.linalg.norm(xy - p, axis=1)) for p in positions])
+    return xy, h, {k: k_harmonic(A, h) for k, A in k_energies(grid_differences(m)).items()}
+
+
+LINE_HANDLES = (0.0, 0.3, 0.55, 1.0)                                 # both ends and two inside
+SQUARE_HANDLES = ((0.0, 0.0), (1.0, 0.25), (0.6, 1.0), (0.0, 0.7))   # on the square's edges
+line_x, line_h, line_w = line(LINE_NODES, LINE_HANDLES)
+sq_xy, sq_h, sq_w = square(GRID, SQUARE_HANDLES)
+print(f"line: {LINE_NODES} nodes, handles at x = {line_x[line_h]}; square: {GRID}x{GRID} nodes, "
+      f"{len(sq_h)} handles on its edges")
+for k in (1, 2, 3):
+    print(f"k={k}: partition of unity, max |sum_j w_j - 1|: line {np.abs(line_w[k].sum(1) - 1).max():.1e}, "
+          f"square {np.abs(sq_w[k].sum(1) - 1).max():.1e}")
 '''
 
 SETUP = '''
@@ -143,6 +201,8 @@ cells = [
 
     **Goals.** By the end you can
 
+    0. say, from weights you computed on a line and on a square, why the energy is biharmonic ($k = 2$)
+       rather than harmonic ($k = 1$) or triharmonic ($k = 3$);
     1. assemble the biharmonic energy $A$ from a Laplacian and a mass matrix, and say why the textbook
        version $L^\top M^{-1} L$ is not enough;
     2. solve the constrained quadratic in closed form, $W = Q^\top - T^\top (T A T^\top)^{-1} T A Q^\top$;
@@ -150,15 +210,169 @@ cells = [
     4. pull a handle with a slider and watch $V = WP$ follow;
     5. explain why weights go negative, why the surface-only version loses linear precision, and what
        $k = 3$ changes compared with $k = 2$.
+
+    **Before this notebook.** Notebooks 01 and 02 (what a template is, and the surface whose $W$ this
+    is). Nothing they build is needed here: this notebook makes its own small solid.
+
+    **Run time.** About 20 s on 2 CPU cores with the defaults of the next cell.
+
+    **What the first run builds and caches.** Nothing is cached and nothing is written to disk: the line,
+    the square, the egg's tet mesh and every $W$ are built in memory each run.
     """),
     md(r"""
-    The next cell holds every size knob of the notebook: a finer egg and more handles are closer to the
-    heart template (its tet mesh has `heartkit.space.build.DEFAULT_TET_VERTICES` vertices, and 75 or 600
-    handles) but slower.
+    The next cell holds every size knob of the notebook: a finer line, square and egg, and more handles, are
+    closer to the heart template (its tet mesh has `heartkit.space.build.DEFAULT_TET_VERTICES` vertices,
+    and 75 or 600 handles) but slower.
     """),
     parameters(PARAMETERS),
     code(SETUP),
     md(r"""
+    ## 0. The intuition: one handle's weight on a line and on a square
+
+    Before the egg, the same question on the simplest domains. The **weight** $w$ of handle $j$ is a value
+    per node that is 1 at handle $j$ and 0 at every other handle; in between it is free, and we take the
+    one of least energy:
+
+    $$\min_w\; w^\top L^k w \quad\text{subject to}\quad w_{h_i} = \delta_{ij}\ \ (i = 1, \dots, c),
+    \qquad k = 1 \text{ (harmonic)},\ 2 \text{ (biharmonic)},\ 3 \text{ (triharmonic)}.$$
+
+    * $G$ holds first differences, one row per edge of the path (the line) or of the grid (the square):
+      $(Gw)_e = w_b - w_a$ for the edge $e = (a, b)$;
+    * $L = G^\top G$ is the graph Laplacian, $(Lw)_i = \sum_{i' \sim i} (w_i - w_{i'})$, which is
+      $-h^2\,\Delta w$ at an interior node of spacing $h$ (a constant factor does not change the minimiser);
+    * so $w^\top L w = \lVert Gw\rVert^2$ discretises $\int \lVert\nabla w\rVert^2$,
+      $w^\top L^2 w = \lVert Lw\rVert^2$ discretises $\int (\Delta w)^2$ and
+      $w^\top L^3 w = \lVert G L w\rVert^2$ discretises $\int \lVert\nabla\Delta w\rVert^2$: the three
+      energies the egg gets in section 2, here with $M = I$;
+    * with the nodes split into free ones $f$ and handles $h$, the gradient of the free part vanishes where
+      $A_{ff}\, w_f = -A_{fh}\, w_h$ ($A = L^k$): one sparse factorisation serves every handle
+      (section 3 writes the same solve with selection matrices).
+
+    **The boundary condition.** A node at an end of the line or on an edge of the square just has fewer
+    neighbours in $L$: the natural (Neumann, zero normal derivative) condition of the graph Laplacian. It
+    keeps $L\mathbf 1 = 0$, so constants cost nothing for every $k$ and the weights of all handles sum to
+    one (partition of unity, printed below). And it keeps the problem well posed: on a connected graph
+    $L^k w = 0$ only for constant $w$, which a single fixed handle pins, so $A_{ff}$ is invertible. It does
+    charge linear functions in the boundary rows, like the naive energy of section 1; on the egg, section 2's
+    facet construction frees them. As on the egg, whose handles sit on its surface, the handles here
+    include both ends of the line and sit on the square's edges.
+    """),
+    code(KHARMONIC),
+    md(r"""
+    Handle 1's weight for the three energies side by side: on the line (top; the dots are the handles)
+    and on the square (bottom; the yellow dot is handle 1, the black ones are the others).
+    """),
+    code('''
+    KNAMES = {1: "harmonic", 2: "biharmonic", 3: "triharmonic"}
+    LOW = min(min(line_w[k].min(), sq_w[k].min()) for k in KNAMES) - 0.05   # one scale for every panel
+
+
+    def weights_figure(handle=1):
+        """The weight of one handle for k = 1, 2, 3: on the line (top row) and on the square (bottom row)."""
+        fig, axs = plt.subplots(2, 3, figsize=(12, 7.2), gridspec_kw={"height_ratios": [1, 1.3]})
+        for col, k in enumerate(KNAMES):
+            ax = axs[0, col]
+            ax.plot(line_x, line_w[k][:, handle], lw=2)
+            ax.plot(line_x[line_h], line_w[k][line_h, handle], "ko")
+            ax.axhline(0, color="k", lw=0.5)
+            ax.set_ylim(LOW, 1.1); ax.set_xlabel("x"); ax.set_title(f"k = {k} ({KNAMES[k]})")
+            ax = axs[1, col]
+            im = ax.imshow(sq_w[k][:, handle].reshape(GRID, GRID), origin="lower", extent=(0, 1, 0, 1),
+                           cmap="RdBu_r", vmin=-1, vmax=1)
+            ax.plot(*sq_xy[sq_h].T, "ko", clip_on=False)
+            ax.plot(*sq_xy[sq_h[handle]], "o", ms=10, mfc="yellow", mec="k", clip_on=False)
+            ax.set_xticks([0, 0.5, 1]); ax.set_yticks([0, 0.5, 1])
+        axs[0, 0].set_ylabel(f"weight of handle {handle}, line")
+        axs[1, 0].set_ylabel(f"weight of handle {handle}, square")
+        fig.colorbar(im, ax=axs[1].tolist(), shrink=0.85, label="weight")
+        return fig
+
+
+    show_figure(weights_figure(1))
+    '''),
+    md(r"""
+    The slider redraws the same figure for any handle (in a live JupyterLab; a saved notebook keeps the
+    picture of the slider's last position):
+    """),
+    code('''
+    import ipywidgets as widgets
+    from heartkit.viz import interactive_figure
+
+    interactive_figure(weights_figure, handle=widgets.IntSlider(value=1, min=0, max=min(len(line_h), len(sq_h)) - 1,
+                                                                continuous_update=False, description="handle"))
+    '''),
+    md(r"""
+    ### Why $k = 2$
+
+    The figure, in numbers. On the line, for handle 1: the jump of the slope at the handle,
+    $|w'(x_h^+) - w'(x_h^-)|$ from one-sided differences, on this line and on one with half its node
+    spacing; the overshoot (the most negative weight); and the spread (the largest $|w|$ beyond the next
+    handle). On the square, for handle 1: the weight one cell from the handle, the *half-weight radius*
+    (the distance from the handle to the nearest node where the weight is below 0.5) on this grid and on
+    one with twice as many cells per side, the most negative weight, and the mean $|w|$ over the nodes
+    nearer to another handle than to this one. Last, how many nodes a row of $L^k$ couples on the square.
+    """),
+    code('''
+    J = 1                                              # the handle of the figure above
+
+
+    def slope_jump(x, h, wk, j=J):
+        """|w'(x_h+) - w'(x_h-)| at handle j, from the one-sided differences."""
+        i, dx, w = h[j], x[1] - x[0], wk[:, j]
+        return abs((w[i + 1] - w[i]) - (w[i] - w[i - 1])) / dx
+
+
+    def half_radius(xy, h, wk, j=J):
+        """Distance from handle j to the nearest node where its weight is below 0.5."""
+        d = np.linalg.norm(xy - xy[h[j]], axis=1)
+        return d[wk[:, j] < 0.5].min()
+
+
+    fine_x, fine_h, fine_w = line(2 * LINE_NODES - 1, LINE_HANDLES)          # twice as many cells
+    fine_xy, fine_sh, fine_sw = square(2 * GRID - 1, SQUARE_HANDLES)
+    beyond = line_x > line_x[line_h[J + 1]]                                # past the next handle
+    ring = np.isclose(np.linalg.norm(sq_xy - sq_xy[sq_h[J]], axis=1), 1.0 / (GRID - 1))   # one cell away
+    nearest = np.argmin(np.linalg.norm(sq_xy[:, None] - sq_xy[sq_h][None], axis=2), axis=1)
+    for k in KNAMES:
+        w = line_w[k][:, J]
+        print(f"line,   k={k}: slope jump at the handle {slope_jump(line_x, line_h, line_w[k]):.3f} "
+              f"({2 * LINE_NODES - 1} nodes: {slope_jump(fine_x, fine_h, fine_w[k]):.3f}), "
+              f"min weight {w.min():+.3f}, largest |w| beyond the next handle {np.abs(w[beyond]).max():.3f}")
+    for k, A in k_energies(grid_differences(GRID)).items():
+        w = sq_w[k][:, J]
+        print(f"square, k={k}: weight one cell from the handle {w[ring].mean():.3f}, half-weight radius "
+              f"{half_radius(sq_xy, sq_h, sq_w[k]):.3f} ({2 * GRID - 1}x{2 * GRID - 1} grid: "
+              f"{half_radius(fine_xy, fine_sh, fine_sw[k]):.3f}), min weight {w.min():+.3f}, "
+              f"mean |w| nearer other handles {np.abs(w[nearest != J]).mean():.3f}, "
+              f"nodes per row of L^k {np.diff(A.indptr).max()}")
+    '''),
+    md(r"""
+    How to read them:
+
+    * **$k = 1$ has a kink.** On the line the harmonic weight is the hat function, linear between
+      handles, so its slope jumps by $1/d_- + 1/d_+$ ($d_\pm$ the distances to the neighbouring handles),
+      and the jump is the same on the finer line. On the square it is a **spike**: one cell away it is
+      already lower than for $k = 2$ and $k = 3$, and its half-weight radius shrinks on the finer grid.
+      In 2D and 3D a harmonic function cannot be pinned at a single point, so as the mesh is refined the
+      harmonic weight collapses onto its handle and flattens elsewhere: its mean $|w|$ near the other
+      handles is the largest of the three. Through $V = WP$, a moved handle would crease or poke the mesh.
+    * **$k = 2$ and $k = 3$ are smooth at the handles.** Their slope jump halves when the spacing halves:
+      it is discretisation error, not a kink (on a fine line the biharmonic weight tends to a cubic
+      spline through the handles, the triharmonic one to a quintic spline). On the square they are close
+      to 1 one cell away, and their half-weight radius is set by the handles, not by the grid. Near a
+      point handle a k-harmonic weight behaves like the fundamental solution of $\Delta^k$: for $k = 2$
+      that is $|x|^3$ on a line and $r^2 \log r$ in 2D (both with a continuous slope) and $r$ in 3D
+      (continuous, with a cone-shaped tip); for $k = 1$ it is $\log r$ in 2D and $1/r$ in 3D, the spike.
+    * **Smoothness costs overshoot.** A smooth weight that falls from 1 to 0 at the next handle keeps
+      going and dips below 0. On the line $k = 3$ dips lower and reaches further beyond the next handle
+      than $k = 2$; on the square the two are close (section 8 compares them on the egg). A row of $L^3$
+      couples more nodes than a row of $L^2$: its matrix is denser.
+
+    So $k = 2$ is the lowest order without the harmonic kink or spike: smooth at the handles on a line and
+    a square, continuous at them in 3D. $k = 3$ is smoother still (section 8), but on the line it overshoots
+    and spreads further, and its matrix is denser. $k = 2$ is heartkit's default
+    (`heartkit.biharmonic_coordinates(..., k=2)`), and the rest of this notebook builds it on a solid.
+
     ## A small solid: an egg, tetrahedralised
 
     heartkit computes $W$ on a **tetrahedral mesh** of the solid the template encloses, not on its surface
@@ -380,6 +594,9 @@ cells = [
       facet energy $A_k$ of docs/method.md §3.2, so that linear precision holds to round-off; the
       surface-only version is simpler but is off by about a percent.
     * Weights go negative; $k = 3$ is smoother and more negative than $k = 2$.
+    * On a line and a square (section 0): harmonic weights ($k = 1$) kink or spike at their handle;
+      biharmonic ones ($k = 2$) are smooth there (continuous in 3D); triharmonic ones ($k = 3$) are smoother,
+      but on the line they overshoot and spread further. $k = 2$ is the lowest order with no kink or spike.
 
     Notebook 04 uses these coordinates on the whole-heart template, against free-form deformation.
 
@@ -398,6 +615,10 @@ cells = [
     4. **Implement: keep the boundary facets.** Rebuild $A_2$ *without* zeroing the boundary facets in
        $M^{-1}$ and measure $|A_2 [1\ x\ y\ z]|$ and the linear precision of its $W$. Which facts of
        sections 1–2 explain the result?
+    5. **Predict, then check: handles closer together.** On the line of section 0, move the two inside
+       handles towards each other (`LINE_HANDLES = (0.0, 0.4, 0.5, 1.0)`, then closer still). Before
+       running, predict what happens to the biharmonic weight of handle 1: its lowest value, its highest,
+       and where they lie. Does the harmonic weight change the same way?
     """),
 ]
 
@@ -408,10 +629,12 @@ solutions = [
     # 03 · Biharmonic coordinates from scratch: solutions
 
     Worked solutions of the exercises of `03_biharmonic_from_scratch.ipynb`. The first cells rebuild what
-    the exercises use: the egg, its tet mesh, the handles, the energies and the closed form.
+    the exercises use: the line and square of section 0, the egg, its tet mesh, the handles, the energies and
+    the closed form.
     """),
     parameters(PARAMETERS),
     code(SETUP),
+    code(KHARMONIC),
     code(EGG),
     code(ENERGY),
     code(CLOSED_FORM),
@@ -499,6 +722,34 @@ solutions = [
     print(f"linear precision / diag: with boundary facets {np.abs(W_all @ TV[H] - TV).max() / diag:.1e}, "
           f"without {np.abs(W @ TV[H] - TV).max() / diag:.1e}")
     '''),
+    md(r"""
+    ## Exercise 5 · Handles closer together
+
+    **Prediction.** The biharmonic weight of handle 1 is smooth, so it cannot turn sharply: when it has to
+    fall from 1 to 0 over a shorter gap, it leaves handle 1 with a steeper slope and carries on past handle
+    2, dipping further below 0 beyond it; and on the other side of handle 1 it has to curve more, so it rises
+    above 1. The closer the handles, the larger both swings. The harmonic weight is the hat function, piecewise
+    linear between the handles: it only gets steeper and stays between 0 and 1.
+    """),
+    code('''
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    for positions in ((0.0, 0.3, 0.55, 1.0), (0.0, 0.35, 0.5, 1.0), (0.0, 0.4, 0.5, 1.0), (0.0, 0.42, 0.48, 1.0)):
+        x, h, ws = line(LINE_NODES, positions)
+        for k in (1, 2):
+            w = ws[k][:, 1]
+            print(f"gap {positions[2] - positions[1]:.2f}, k={k}: weight of handle 1 between {w.min():+.3f} "
+                  f"(at x = {x[w.argmin()]:.2f}) and {w.max():.3f} (at x = {x[w.argmax()]:.2f})")
+        ax.plot(x, ws[2][:, 1], label=f"k=2, handles at {positions[1]:.2f} and {positions[2]:.2f}")
+    ax.axhline(0, color="k", lw=0.5); ax.set_xlabel("x"); ax.set_ylabel("weight of handle 1")
+    ax.legend(fontsize=8)
+    show_figure(fig)
+    '''),
+    md(r"""
+    The biharmonic weight swings further both ways as the gap closes: below 0 beyond handle 2 and above 1
+    before handle 1, while the harmonic weight stays in $[0, 1]$ at any gap. Handles bunched together give
+    large weights of both signs, so a small move of one handle moves the mesh far from it. Farthest-point
+    sampling (docs/method.md §3.4) keeps the handles apart.
+    """),
 ]
 
 

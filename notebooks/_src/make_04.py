@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import code, md, parameters, write  # noqa: E402
+from common import before_you_start, clock_end, clock_start, code, md, parameters, write  # noqa: E402
 
 # --------------------------------------------------------------------------- cells both notebooks use
 
@@ -26,12 +26,10 @@ UNION_RESOLUTION = 80    # voxels along the longest side of the union surface th
 UNION_VERTICES = 5000    # vertices of that union surface
 K3_COUNTS = (75, 600)    # handle sets of the k = 3 space (each one more set of sparse solves)
 FIT_LATTICE = 12         # an extra, finer n x n x n FFD lattice in the fit comparison (0: none)
-RESULTS = "results"      # folder this notebook writes its numbers to (nb04.json)
 """
 
 SETUP = """
 %matplotlib inline
-import json
 import time
 from pathlib import Path
 
@@ -97,7 +95,10 @@ cells = [
     exact coordinates, slower to build the first time; spaces are cached under `~/.cache/heartkit`), the
     handle sets and the lattices.
     """),
+    before_you_start('notebooks 02 (the template) and 03 (biharmonic coordinates from scratch).',
+                     "the template's deformation spaces (k = 2 with 75 and 600 handles, and k = 3), one sparse factorisation each on a tet mesh, cached under `$HEARTKIT_CACHE/spaces` (default `~/.cache/heartkit/spaces`); later runs load them in seconds."),
     parameters(PARAMETERS),
+    clock_start(),
     code(SETUP),
     # [2]
     md(r'''
@@ -366,19 +367,17 @@ cells = [
     lv_ex
     '''),
     md(r"""
-    ## The numbers, kept
+    ## What to take away
 
-    The tables above, written to `RESULTS/nb04.json`, so that runs with other parameters (a finer tet
-    mesh, other lattices) can be compared later.
-    """),
-    code("""
-    out = Path(RESULTS)
-    out.mkdir(parents=True, exist_ok=True)
-    results = {"parameters": {"tet_vertices": TET_VERTICES, "k3_counts": list(K3_COUNTS), "fit_lattice": FIT_LATTICE},
-               "locality": locality, "fit": fit, "weights": weights_stats,
-               "lv_swap": {"linear_precision": lv_space.meta["linear_precision"], "same_P_diff_mm": swap_diff}}
-    (out / "nb04.json").write_text(json.dumps(results, indent=1))
-    print("wrote", out / "nb04.json")
+    * A handle is a template vertex, and its weight function is largest at the handle and decays over the
+      surface: pulling one moves its neighbourhood and little else. An FFD control floats in space and moves
+      a whole box of the lattice.
+    * More handles fit finer changes; $k = 3$ weights are smoother but reach further than $k = 2$.
+    * Every biharmonic space reproduces affine motions exactly (linear precision) and its weights can be
+      negative.
+    * $W$ lives on the tet mesh, so any mesh inside the template's volume (an LV-only or a simulation mesh)
+      can be moved by the same handles: the template swap.
+    * Fitting the handles to a true surface, with no network, gives the best the space can do: its ceiling.
     """),
     md(r"""
     ## Exercises
@@ -403,6 +402,7 @@ cells = [
        with these handles. Before you run it: how much whole-heart Dice will the 525 extra handles add, and
        which structure will gain most? Score each fit with `heartkit.metrics.evaluate_case`.
     """),
+    clock_end(),
 ]
 
 # --------------------------------------------------------------------------- the solutions notebook

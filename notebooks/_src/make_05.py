@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
+from common import before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
 
 M_TEMPLATE = cite("template")
 M_BIHARMONIC = cite("biharmonic")
@@ -52,12 +52,12 @@ print(template.name, template.n_vertices, "vertices,", len(template.faces), "fac
 '''
 
 LOSS_SETUP = '''
-from heartkit.losses import LossConfig, MeshTopology, face_centroids, face_normals, total_loss
+from heartkit.losses import LossConfig, MeshTopology, face_centroids, face_unit_normals, total_loss
 
 topo = MeshTopology.from_template(template)
 V0 = torch.as_tensor(template.vertices, dtype=torch.float32)
 F = torch.as_tensor(template.faces)
-gt = {"gt_points": [face_centroids(V0, F)], "gt_normals": [face_normals(V0, F)],
+gt = {"gt_points": [face_centroids(V0, F)], "gt_normals": [face_unit_normals(V0, F)],
       "gt_region": [torch.as_tensor(template.face_region).long()]}
 
 
@@ -94,7 +94,10 @@ cells = [
 
     The cell tagged `parameters` below holds every size and iteration knob; smaller values run faster.
     """),
+    before_you_start('notebooks 03 and 04 (handles and the coordinates $W$).',
+                     'the default whole-heart deformation space, cached under `$HEARTKIT_CACHE/spaces` unless notebook 04 or `heartkit predict` built it already. The network stays untrained; nothing is trained here.'),
     parameters(PARAMETERS),
+    clock_start(),
     code(SETUP_COURSE),
     md(rf"""
     ## The template, its deformation space and one image
@@ -330,7 +333,7 @@ cells = [
 
 
     def cap_terms(Vx, cap):
-        n = face_normals(Vx, F)
+        n = face_unit_normals(Vx, F)
         return float(cap_coplanarity(n, cap.faces)), float(cap_orthogonality(n, cap.faces, cap.wall))
 
 
@@ -338,7 +341,7 @@ cells = [
     cap_v = torch.as_tensor(np.unique(template.faces[cap.faces.numpy()]))
     wall_v = torch.as_tensor(np.setdiff1d(np.unique(template.faces[cap.wall.numpy()]), cap_v.numpy()))
     c0 = V0[cap_v].mean(0)
-    n0 = face_normals(V0, F)[cap.faces].mean(0); n0 = n0 / n0.norm()
+    n0 = face_unit_normals(V0, F)[cap.faces].mean(0); n0 = n0 / n0.norm()
     # a direction in the cap plane, fixed by the geometry (not by a solver's sign choice): world x, or world y
     # when the cap faces along x, with its component along the normal removed
     ref = torch.eye(3)[0] if abs(float(n0[0])) < 0.9 else torch.eye(3)[1]
@@ -521,6 +524,7 @@ cells = [
        `heartkit.losses.geometric_combination`. Then predict, for the *rough* displacement of section 5, the slope
        of $\log P_S$ against $\log t$, and measure it.
     """),
+    clock_end(),
 ]
 
 # --------------------------------------------------------------------------- the solutions notebook
@@ -603,7 +607,7 @@ solutions = [
         return (n - m).pow(2).sum(-1).mean(), 1 - m.dot(m)
 
 
-    normals = face_normals(V0, F)
+    normals = face_unit_normals(V0, F)
     worst = 0.0
     for cap in topo.caps:
         mine, identity = my_coplanarity(V0, F, cap.faces)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
+from common import before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
 
 #: citations of docs/method.md, filled into the markdown cells by ``_cite``
 CITES = {"{M_LOSSES}": cite("losses"), "{M_TRAINING}": cite("training"), "{M_NETWORK}": cite("network"),
@@ -35,7 +35,7 @@ EPOCHS = 40              # epochs of the short run (one epoch = one pass over th
 MINUTES = 4.0            # ... or this many minutes of training, whichever ends first (None: no time limit)
 VIEW_SIZE = 64           # the cube of the samples looked at in sections 1-2
 THREADS = 2              # CPU threads for training (and everything else torch does)
-WORK = None              # folder for the run and a copy of the space; None: a temporary folder, removed at the end
+WORK = None              # folder for the run and a copy of the space; None: a temporary folder, kept for the exercises
 '''
 
 #: the scratch folder, the deformation space as a file (the trainer reads it) and a small model's config
@@ -99,7 +99,10 @@ cells = [
 
     The cell tagged `parameters` below holds every size and iteration knob; smaller values run faster.
     """),
+    before_you_start('notebook 05 (the network, its sampling and its losses).',
+                     'a short training run and a copy of the deformation space in the scratch folder `WORK` (about 100 MB), the default space cached as in notebook 05; section 5 reads `pretrained/model.pt`.'),
     parameters(PARAMETERS),
+    clock_start(),
     code(SETUP_COURSE),
     md(r"""
     ## 1 · From a case on disk to a training sample
@@ -249,24 +252,17 @@ cells = [
 
     ## 3 · The loss
 
-    `heartkit.losses.total_loss` ({M_LOSSES}) compares each deformation block's two meshes, $S$ (every vertex
-    predicted) and $V = W P$ (the handles' mesh), with the ground truth **per structure** $r$, in the grid frame.
-    Predicted faces $f$ have centroids $c_f$ and unit normals $n_f$; ground-truth points $g$ have normals $n_g$;
-    $\hat g(f)$ is the ground-truth point nearest to $c_f$ and $\hat f(g)$ the face nearest to $g$.
+    The terms were taught in notebook 05 (section 4, where each one reacts to a controlled change of the mesh):
+    point and normal terms combined as $(10 P_r)^{0.3}(10 N_r)^{0.46}$ per structure $r$, the cap terms $C_r$, and
+    the S-V consistency inside $P_r$ ({M_LOSSES}). Training adds two things. `heartkit.losses.total_loss` sums
+    them over the **three deformation blocks**, each with its two meshes $S$ and $V = W P$ weighted 0.5 each and
+    the blocks weighted 1, 1, 2 (the last block most); and it adds the **segmentation head**'s loss, dense
+    supervision for the encoder: binary cross-entropy plus a soft Dice,
+    $\text{BCE}(\sigma(z), o) + 1 - \frac{2\sum \sigma(z)\, o + 1}{\sum \sigma(z) + \sum o + 1}$, with $o$ the heart's
+    occupancy (or its per-class cross-entropy and Dice when the head predicts the 8 classes).
 
-    | term (log.csv column) | formula | what it does |
-    |---|---|---|
-    | point $P_r$ (`b2/point_S`, `b2/point_V`) | $\operatorname{mean}_{g}\lVert g - c_{\hat f(g)}\rVert^2 + \operatorname{mean}_{f \in K}\lVert c_f - \hat g(f)\rVert^2 + 2\operatorname{mean}_{f \in K \cap \mathcal W}\lVert c_f - \hat g(f)\rVert^2$ | Chamfer distance both ways: every truth point is covered and no face strays; $K$: faces inside the truth's bounding box (cropped images), $\mathcal W$: vessel-wall faces next to caps, weighted extra |
-    | normal $N_r$ (`b2/normal_S`, ...) | the same three means of $\lVert n_g - n_{\hat f(g)}\rVert^2$ and $\lVert n_f - n_{\hat g(f)}\rVert^2$ | smooth, correctly oriented surfaces (a flipped face costs 4) |
-    | combination | $(10 P_r)^{0.3}\,(10 N_r)^{0.46}$ | geometric mean: neither term can be traded off to zero |
-    | cap coplanarity (`b2/coplanar`) | $\frac{1}{\lvert C\rvert}\sum_{f \in C}\lVert n_f - \bar n_C\rVert^2$, $\bar n_C$ the mean of the cap's unit normals | flat vessel caps (inlets and outlets for CFD) |
-    | cap-wall orthogonality (`b2/orthogonal`) | $\frac{1}{\lvert W_C\rvert}\sum_{f \in W_C}\lvert\langle n_f, \bar n_C\rangle\rvert$, $W_C$ the wall ring next to the cap | the vessel wall meets its cap at a right angle |
-    | caps, in the sum | $20\,(\text{coplanar} + 0.5\,\text{orthogonal})$ per structure | |
-    | consistency (`b2/consistency`) | $\frac1n \sum_i \lVert S_i - V_i\rVert^2$ (inside $P_r$, weight 0.5) | $S$ stays reachable by the smooth handle space $V = W S[\text{handles}]$ (on in heartkit; the original switched it off by accident) |
-    | segmentation (`seg`) | $\text{BCE}(\sigma(z), o) + 1 - \frac{2\sum \sigma(z)\, o + 1}{\sum \sigma(z) + \sum o + 1}$, $\times 100$ | the auxiliary U-Net head's heart occupancy $o$: dense image supervision for the encoder |
-
-    Each block's mesh loss sums the structures, with $V$ and $S$ weighted 0.5 each; the blocks are weighted
-    1, 1, 2 (last block most):
+    The columns of the run's `log.csv` name each term per block: `b2/point_S`, `b2/point_V`, `b2/normal_S`,
+    `b2/coplanar`, `b2/orthogonal`, `b2/consistency` (block 2, counting from 0), and `seg`.
 
     $$\mathcal L = \sum_{k=1}^{3} w_k \sum_r \Big[(10 P_r)^{0.3}(10 N_r)^{0.46} + 20\, C_r\Big] + 100\, \mathcal L_{\text{seg}}.$$
     """),
@@ -358,8 +354,9 @@ cells = [
 
     ## 5 · The pretrained model
 
-    `make demo` trains the default config and commits its best checkpoint to `pretrained/` (`model.pt`
-    with its `config.yaml`, `log.csv`, `loss_curve.png` and test `metrics.json`). A checkpoint records the hash
+    `pretrained/` holds a model trained by `heartkit demo` with a longer budget (`pretrained/README.md` is its
+    model card: the command, the time, its data and its numbers): `model.pt` with its `config.yaml`, `log.csv`,
+    `loss_curve.png` and test `metrics.json`. A checkpoint records the hash
     of its deformation space, and `Predictor.from_checkpoint` refuses a space that does not match, so a model
     can never silently deform the wrong template. Its curves, drawn by the same function as the short run's:
     """),
@@ -423,12 +420,6 @@ cells = [
     Notebook 07 evaluates the pretrained model properly: the paper's metric tables over `data_synthetic/`,
     surface-distance maps, caps, self-intersections and a beating-heart sequence.
     """),
-    code(r"""
-    if TEMPORARY:                                         # the run folder and the space copy (~100 MB) were scratch
-        shutil.rmtree(WORK, ignore_errors=True)
-    else:
-        print("kept:", WORK)
-    """),
     md(r"""
     ## Exercises
 
@@ -449,6 +440,18 @@ cells = [
        (the combined point-normal part), next to the segmentation term $w_{seg}\,\mathcal L_{seg}$. Predict first
        which one is largest at the start and which one falls most.
     """),
+    md(r"""
+    ## When you are done
+
+    Everything this notebook wrote sits in its own scratch folder, `WORK` (a temporary folder named
+    `heartkit_nb06_...` unless you set `WORK` in the parameters); the exercises above use it, so it is kept.
+    Remove it when you no longer need it:
+    """),
+    code(r"""
+    print("scratch folder:", WORK)
+    # shutil.rmtree(WORK)                            # uncomment to remove it
+    """),
+    clock_end(),
 ]
 
 # --------------------------------------------------------------------------- the solutions notebook

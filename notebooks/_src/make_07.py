@@ -15,7 +15,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
+from common import before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
 
 #: citations of docs/method.md, filled into the markdown cells by ``_cite``
 CITES = {"{M_METRICS}": cite("metrics"), "{M_DICE}": cite("dice"), "{M_DIST}": cite("hausdorff"),
@@ -34,9 +34,7 @@ KINDS = ("S", "V")       # meshes scored: S (every vertex predicted) and V = W P
 SERIES = "ct4d/case_000" # the 4D series of section 6 (a folder of phase_XX/ under data_synthetic/)
 WIDE_SIZE = 124          # voxels per axis of the 350 mm wide-field phantom of section 7
 THREADS = 2              # CPU threads torch uses
-WORK = None              # folder for the predictions; None: a temporary folder, removed at the end
-MINI_ARMS = ("ffd", "no_seg_head")  # arms of section 8's miniature study (ours always runs too)
-MINI_MINUTES = 0.5       # training minutes per arm of the miniature study
+WORK = None              # folder for the predictions; None: a temporary folder, kept for the exercises
 '''
 
 cells = [
@@ -58,13 +56,16 @@ cells = [
     * detect **self-intersections**, and see the detector fire on a deliberately folded mesh;
     * read a **4D sequence**: one mesh per phase with the same vertices, volume curves, ejection fraction and
       wall motion, phase by phase on a **slider**;
-    * mesh a **wide field of view** in two passes: find the heart, then mesh it;
-    * read the **paper's study** re-run here (baselines, handle counts, loss ablations, shape completion) and run
-      a miniature one yourself.
+    * mesh a **wide field of view** in two passes: find the heart, then mesh it.
+
+    Notebook 10 reads the paper's study, which compares the method with its alternatives using these metrics.
 
     The cell tagged `parameters` below holds every size and iteration knob; smaller values run faster.
     """),
+    before_you_start('notebook 06 (training, and the pretrained model it loads).',
+                     'predictions of `pretrained/model.pt` in the scratch folder `WORK`; the default space cached as in notebook 05.'),
     parameters(PARAMETERS),
+    clock_start(),
     code(SETUP_COURSE),
     md(r"""
     ## The model
@@ -239,9 +240,9 @@ cells = [
     cap, but they are different numbers: compare with the paper's values in the centroid form only. (Exercise 1
     shows what each one sees.)
 
-    In the table below the same meshes get both numbers: the centroid form lands in the paper's range (0.01 to
-    0.04), the normal form is several times larger, because it also counts every wall face that is not parallel to
-    the vessel's axis (a slightly flared or wrinkled wall).
+    In the table below the same meshes get both numbers. The paper reports the centroid form between 0.01 and
+    0.04 for its meshes; the cell prints where these land. Expect the normal form to be larger: it also counts
+    every wall face that is not parallel to the vessel's axis (a slightly flared or wrinkled wall).
 
     The template's own values are the reference the demo reports next to its predictions. Training has explicit
     cap terms (notebook 06), so a trained model can make caps flatter than the template's own, which were cut
@@ -268,6 +269,8 @@ cells = [
     display(Markdown("\n".join(lines)))
     print(len(cop["template"]), "caps:", ", ".join(c["name"] for c in tpl.caps))
     print("mean CWO of S: normal form %.3f, centroid form %.3f" % (np.mean(list(cwo["S"].values())), np.mean(list(cwc["S"].values()))))
+    print("caps of S whose centroid form is inside the paper's 0.01-0.04: %d of %d"
+          % (sum(0.01 <= v <= 0.04 for v in cwc["S"].values()), len(cwc["S"])))
     """),
     code(r"""
     face_id = np.asarray(pred_mesh.cell_data["Face_ID"])
@@ -329,9 +332,9 @@ cells = [
     $$\text{EF} = \frac{\text{EDV} - \text{ESV}}{\text{EDV}}, \qquad \text{EDV} = \max_t V_{LV}(t),\ \text{ESV} = \min_t V_{LV}(t).$$
 
     The phantom's true volumes (from its label maps, `subject.json`) are dashed. The atria fill while the
-    ventricles empty, so LA and LV move out of phase. Compare the two EFs below: the pretrained model follows the
-    motion but damps it (its end-systolic LV stays too large), a typical failing of a model trained on single
-    phases for minutes.
+    ventricles empty, so LA and LV move out of phase. Compare the two EFs the cell prints, and the two
+    end-systolic volumes: a model trained for minutes on single phases tends to regress towards the middle of the
+    population, and then its end-systolic LV stays too large and its EF too small. Does this one?
     """),
     code(r"""
     from heartkit.prediction import volume_table
@@ -359,6 +362,9 @@ cells = [
     ef = (lv.max() - lv.min()) / lv.max()
     print(f"LV: EDV {lv.max():.1f} mL (phase {lv.argmax()}), ESV {lv.min():.1f} mL (phase {lv.argmin()}), EF {100 * ef:.1f} %"
           f"  | truth: EDV {tl.max():.1f}, ESV {tl.min():.1f}, EF {100 * (tl.max() - tl.min()) / tl.max():.1f} %")
+    ef_t = (tl.max() - tl.min()) / tl.max()
+    print(f"predicted stroke volume {lv.max() - lv.min():.1f} mL against {tl.max() - tl.min():.1f} mL: the motion is "
+          + ("damped" if ef < ef_t else "not damped") + f" (EF {100 * (ef - ef_t):+.1f} points)")
     lines = ["| phase | " + " | ".join(k for k in vol[0] if k != "phase") + " |", "|---|" + "---|" * (len(vol[0]) - 1)]
     lines += ["| " + " | ".join(f"{v:.1f}" if k != "phase" else str(v) for k, v in r.items()) + " |" for r in vol]
     display(Markdown("\n".join(lines)))
@@ -507,72 +513,6 @@ cells = [
     show_figure(fig)
     """),
     md(r"""
-    ## 8 · Why the method is built this way: the study
-
-    The paper argues for its design by comparison: the same data through free-form deformation (HeartFFDNet,
-    4096 control points), through a graph network that moves every vertex with no $W$ (MeshDeformNet), through a
-    voxel UNet meshed by marching cubes, and through its own network with handles, loss terms or the crop
-    augmentation taken away. `heartkit study` ({M_STUDY}) trains each of these arms on the same cohorts, with the
-    same augmentation, seed, schedule and wall-clock budget, and tests them on the same held-out subjects. A
-    difference between two arms on the same subjects is judged by a **paired** test: with $d_i$ the difference on
-    subject $i$ of $n$, the t statistic is
-
-    $$t = \frac{\bar d}{s_d / \sqrt{n}}, \qquad \bar d = \frac1n\sum_i d_i, \quad s_d^2 = \frac{1}{n-1}\sum_i (d_i - \bar d)^2,$$
-
-    and the Wilcoxon signed-rank test asks the same without assuming the $d_i$ are normal. One full run is
-    committed in `results/study/`; its report says under each table which of the paper's findings hold here.
-    """),
-    code(r"""
-    STUDY = ROOT / "results" / "study"
-    if (STUDY / "metrics.json").exists():
-        sm = json.loads((STUDY / "metrics.json").read_text())
-        print(f"made by: {sm.get('command')}; {sm['n_test']['ct']} CT and {sm['n_test']['mr']} MR test subjects")
-        fmt = lambda v: "–" if v is None else f"{100 * v:.1f}"
-        rows = ["| arm | WH Dice CT (%) | WH Dice MR (%) | self-intersecting faces (%) | steps in the budget |",
-                "|---|---|---|---|---|"]
-        for name, a in sm["arms"].items():
-            rows.append(f"| {name} | {fmt(a['ct']['dice_s']['WH'])} | {fmt(a['mr']['dice_s']['WH'])} | "
-                        f"{a['self_intersection_pct'] if a['self_intersection_pct'] is None else round(a['self_intersection_pct'], 2)} | "
-                        f"{a['train']['steps']} |")
-        display(Markdown("\n".join(rows)))
-        display(Markdown("\n".join(l for l in (STUDY / "report.md").read_text().splitlines() if l.startswith("- Paper:"))))
-    else:
-        sm = None
-        print("results/study/ is not in this checkout; `make study` makes it in runs/study/")
-    """),
-    md(r"""
-    The paper's qualitative figure: the test subjects where our model did best, typically and worst, each
-    method's labels on an axial slice through the heart. Mesh methods keep one connected surface per structure;
-    a voxel segmentation can leave islands and holes. Then the shape-completion curves: how far the mesh moves
-    when the top of the image is cut away, with and without the crop augmentation.
-    """),
-    code(r"""
-    from heartkit.viz.figures import image_figure
-
-    for name, title in (("cases_ct", "best, median and worst CT subjects (by ours), every method"),
-                        ("completion", "shape completion: vertex shift against the share of the image removed"),
-                        ("motion_lv_volume", "LV volume over the cycle: truth and each method")):
-        png = STUDY / "figures" / f"{name}.png"
-        if png.exists():
-            show_figure(image_figure((plt.imread(png)[..., :3] * 255).astype(np.uint8), title=title, width=11))
-    """),
-    md(r"""
-    ### A miniature study
-
-    The same command on a tiny plan (`StudyPlan.fast()`: a handful of $32^3$ subjects, seconds of training per
-    arm) runs here in a few minutes and writes the same report. Its numbers say nothing about the methods, only
-    how the study is made; change `MINI_ARMS` in the parameters cell to run other arms.
-    """),
-    code(r"""
-    from heartkit.study import StudyPlan, run_study
-
-    mini = run_study(WORK / "mini_study", StudyPlan.fast(minutes_per_arm=MINI_MINUTES), only=MINI_ARMS)
-    for name, a in mini["arms"].items():
-        print(f"{name:12s}: WH Dice CT {a['ct']['dice_s']['WH']:.3f}, MR {a['mr']['dice_s']['WH']:.3f}; "
-              f"{a['train']['steps']} steps in {a['train']['seconds']:.0f} s")
-    print("report:", WORK / "mini_study" / "report.md")
-    """),
-    md(r"""
     ## What to take away
 
     * Dice compares volumes on the image grid; Hausdorff and ASSD compare surfaces, and a distance map shows where.
@@ -580,7 +520,6 @@ cells = [
       form, the paper's caption the centroid form.
     * The per-vertex mesh $S$ can fold; the detector counts crossing faces per structure.
     * One template for every phase gives vertex correspondence in time: volumes, EF and wall motion for free.
-    * A design choice is argued by arms trained and tested alike, compared on the same subjects with paired tests.
 
     ### Where next
 
@@ -588,12 +527,6 @@ cells = [
       markdown and JSON) from the command line.
     * `heartkit predict IMAGE --checkpoint pretrained/model.pt --template OTHER.vtp` deforms another template
       (an LV-only or a left-heart simulation mesh in the same frame) through the interpolated $W$ ({M_SWAP}).
-    """),
-    code(r"""
-    if TEMPORARY:                                         # the predictions were scratch
-        shutil.rmtree(WORK, ignore_errors=True)
-    else:
-        print("kept:", WORK)
     """),
     md(r"""
     ## Exercises
@@ -614,14 +547,19 @@ cells = [
     4. **Fewer phases, which EF?** From the phantom's true LV volumes over 10 phases, compute the EF from every
        phase, from every other phase and from phases 0 and 5 only. Predict first: can the EF from a subset of
        phases be larger than the EF from all of them?
-    5. **Is the difference real?** From `results/study/arms/ours/eval.json` and `results/study/arms/ffd/eval.json`,
-       pair the whole-heart Dice of the CT test subjects by case id and compute the paired t-test and the Wilcoxon
-       test with `scipy.stats`; compare with `metrics.json`'s `p_values`. Then keep only the first 5 subjects: does
-       the verdict change?
-    6. **More steps, or a better design?** Every arm of the study has the same minutes, not the same steps. From
-       `train.steps` and `train.seconds` of each arm in `results/study/metrics.json`, compute the seconds per step,
-       and say for which comparisons a Dice difference could come from the number of steps alone.
     """),
+    md(r"""
+    ## When you are done
+
+    Everything this notebook wrote sits in its own scratch folder, `WORK` (a temporary folder named
+    `heartkit_nb07_...` unless you set `WORK` in the parameters); the exercises above use it, so it is kept.
+    Remove it when you no longer need it:
+    """),
+    code(r"""
+    print("scratch folder:", WORK)
+    # shutil.rmtree(WORK)                            # uncomment to remove it
+    """),
+    clock_end(),
 ]
 
 # --------------------------------------------------------------------------- the solutions notebook
@@ -769,50 +707,6 @@ solutions = [
     ax.plot([0, 5], lv[[0, 5]], "s", color="k", ms=8, label="phases 0 and 5")
     ax.set_xlabel("phase"); ax.set_ylabel("LV volume (mL)"); ax.legend(fontsize=8); ax.grid(alpha=0.3)
     show_figure(fig)
-    """),
-]
-
-solutions += [
-    md(r"""
-    ## Exercise 5 · Is the difference real?
-
-    The paired tests use the differences subject by subject, so a small but consistent gap can be significant and
-    a large but erratic one not. With fewer subjects the same mean gap gives a larger p (the t statistic grows with
-    $\sqrt n$).
-    """),
-    code(r"""
-    from scipy import stats
-
-    STUDY = ROOT / "results" / "study"
-    if (STUDY / "arms" / "ffd" / "eval.json").exists():
-        ours = {c["case"]: c["dice"]["WH"] for c in json.loads((STUDY / "arms" / "ours" / "eval.json").read_text())["cases"]["ct"]}
-        ffd = {c["case"]: c["dice"]["WH"] for c in json.loads((STUDY / "arms" / "ffd" / "eval.json").read_text())["cases"]["ct"]}
-        ids = sorted(set(ours) & set(ffd))
-        a, b = np.array([ffd[i] for i in ids]), np.array([ours[i] for i in ids])
-        rec = json.loads((STUDY / "metrics.json").read_text())["p_values"]["ffd"]["ct"]["dice"]["WH"]
-        g = lambda p: "–" if p is None else f"{p:.4g}"
-        print(f"{len(ids)} subjects: t-test p {g(stats.ttest_rel(a, b).pvalue)} (metrics.json {g(rec['t_p'])}), "
-              f"Wilcoxon p {g(stats.wilcoxon(a, b).pvalue)} (metrics.json {g(rec['wilcoxon_p'])})")
-        print(f"first 5 subjects: t-test p {stats.ttest_rel(a[:5], b[:5]).pvalue:.4g}, "
-              f"mean difference {100 * (a[:5] - b[:5]).mean():+.1f} points (all: {100 * (a - b).mean():+.1f})")
-    else:
-        print("results/study/ is not in this checkout; run `make study` and read runs/study/ instead")
-    """),
-    md(r"""
-    ## Exercise 6 · More steps, or a better design?
-
-    Arms whose network costs less per step (no segmentation decoder, fewer handles, a UNet with no graph blocks)
-    take more steps in the same minutes. Where the step counts differ by much, a Dice difference mixes the design
-    and the amount of training; equal-step runs (`train.max_steps`) would separate them.
-    """),
-    code(r"""
-    if (STUDY / "metrics.json").exists():
-        sm = json.loads((STUDY / "metrics.json").read_text())
-        ref = sm["arms"]["ours"]["train"]["steps"]
-        for name, a in sm["arms"].items():
-            t = a["train"]
-            print(f"{name:20s} {t['steps']:5d} steps, {t['seconds'] / max(t['steps'], 1):.2f} s per step, "
-                  f"{t['steps'] / max(ref, 1):.2f}x ours' steps")
     """),
 ]
 

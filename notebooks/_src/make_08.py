@@ -17,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import code, md, parameters, write  # noqa: E402
+from common import before_you_start, clock_end, clock_start, code, md, parameters, write  # noqa: E402
 
 
 # --------------------------------------------------------------------------- cells both notebooks use
@@ -113,7 +113,10 @@ cells = [
        svMultiPhysics folders;
     7. exercises, with worked solutions in `solutions/08_simulation_meshes_solutions.ipynb`.
     """),
+    before_you_start('notebook 07 (a 4D series predicted phase by phase).',
+                     'the predicted phases and two simulation meshes in the svMultiPhysics layout under `OUT`; the default space cached as in notebook 05.'),
     parameters(PARAMETERS),
+    clock_start(),
     code(SETUP),
     md(r"""
     ## 1 · What a flow solver needs
@@ -297,13 +300,19 @@ cells = [
           f"{np.corrcoef(res.phase_volumes_ml, true_lv)[0, 1]:.3f}")
     """),
     md(r"""
-    The curve has the phantom's shape (a fast ejection to end-systole around a third of the cycle, then a
-    slower refill) and passes through every predicted phase. The mesh's volumes are lower than the
-    label's and its stroke volume is smaller. The cut at the valve planes is not the reason (the template
-    itself holds 135 mL, the phantom's end-diastolic volume): the pretrained model, trained briefly on a
-    CPU, under-predicts the size of the LV and how far its wall moves. A simulation inherits that;
-    notebook 07 measures it per phase.
-
+    The curve passes through every predicted phase (the spline interpolates them). Compare it with the
+    phantom's curve: the timing of end-systole, and the two ejection fractions in the title. Where the mesh's
+    volumes are lower than the label's, one candidate is the cut at the valve planes, which the label does
+    not have: the cell below measures the template's own cut LV against the label volume it was built from.
+    Whatever the network gets wrong about the LV's size and motion, a simulation inherits; notebook 07
+    measures it per phase.
+    """),
+    code(r"""
+    v_tpl = volume(tpls[KIND].world_vertices(), tpls[KIND].faces) / 1000
+    print(f"{KIND} template at rest: {v_tpl:.1f} mL | this series' true end-diastolic LV (label): {true_lv.max():.1f} mL "
+          f"| the mesh at end-diastole: {res.volumes_ml.max():.1f} mL")
+    """),
+    md(r"""
     ### 3b · The wall speed
 
     Each boundary node has a velocity $u_i(t) = \dot x_i(t)$ from the spline: the no-slip condition of the
@@ -494,23 +503,17 @@ cells = [
     # the predicted phases, for the exercises (the solutions notebook starts from this file)
     np.savez_compressed(OUT / "phases.npz", fractions=fractions, period=PERIOD_S, true_lv=true_lv, true_lh=true_lh,
                         **{f"{kind}_phases": r.phase_vertices for kind, r in results_all.items()})
-    summary = {
-        "templates": list(results_all),
-        "frames": FRAMES, "edge_mm": EDGE_MM,
-        "truth": {"lv_ed_ml": float(true_lv.max()), "lv_es_ml": float(true_lv.min()), "lv_ef": float(ef_true),
-                  "es_phase": int(USED[np.argmin(true_lv)]), "series_es_phase": int(np.argmin([v["LV"] for v in subject["volumes_ml_by_phase"]]))},
-        "phases_used": USED,
-        **{kind: {"faces": r.face_names, "face_triangles": {nm: int((r.face_id == k).sum()) for k, nm in enumerate(r.face_names, 1)},
-                  "tets": int(r.quality["tets"]), "min_dihedral_deg": r.quality["min_dihedral_deg"],
-                  "ed_ml": float(r.volumes_ml.max()), "es_ml": float(r.volumes_ml.min()),
-                  "ef": float((r.volumes_ml.max() - r.volumes_ml.min()) / r.volumes_ml.max()),
-                  "min_phase": int(USED[np.argmin(r.phase_volumes_ml)]), "phase_volumes_ml": r.phase_volumes_ml.tolist(),
-                  "gcl_max_rel": float(gcl_check(r.motion, r.faces, r.times, eps)[2].max()),
-                  "self_intersections_after": r.quality["self_intersections"]["after"],
-                  "files": sorted(str(p.relative_to(folders[kind])) for p in folders[kind].rglob("*") if p.is_file())}
-           for kind, r in results_all.items()},
-    }
-    (OUT / "nb08_results.json").write_text(json.dumps(summary, indent=1))
+    """),
+    md(r"""
+    ## What to take away
+
+    * The network's template keeps vertex $i$ the same material point in every phase, so a series of meshes
+      is already a motion: no registration is needed.
+    * A simulation template, swapped in through $W_{\text{sim}} P$, carries the faces a flow solver needs
+      (`ModelFaceID`: wall and each cap), and its caps are snapped to planes.
+    * A periodic spline through the phases gives the wall's position and velocity at any time; the geometric
+      conservation law (the volume's rate equals the boundary flux) checks the motion.
+    * `CfdResult.write` (and `heartkit cfd-mesh`) lays out the files svMultiPhysics reads.
     """),
     md(r"""
     ## 6 · Exercises
@@ -532,6 +535,7 @@ cells = [
        50, and what if the spline goes through only every other phase? Predict where the end-systolic
        volume goes in each case, then plot.
     """),
+    clock_end(),
 ]
 
 # --------------------------------------------------------------------------- the solutions notebook
