@@ -7,7 +7,7 @@ export VTK_DEFAULT_OPENGL_WINDOW := vtkEGLRenderWindow
 export PYVISTA_OFF_SCREEN := true
 export MPLBACKEND := Agg
 
-.PHONY: demo study test test-kernels lab install clean bench
+.PHONY: demo study test test-kernels lab install clean bench course course-ci
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -18,10 +18,10 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/heartkit demo --out runs/demo
+	$(BIN)/heartkit demo --out runs/demo --resume
 
 study: $(STAMP)
-	$(BIN)/heartkit study --out runs/study
+	$(BIN)/heartkit study --out runs/study --resume
 
 test: $(STAMP)
 	HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2 --dist worksteal
@@ -33,6 +33,15 @@ KERNELS := ATEN_CPU_CAPABILITY=default OPENBLAS_CORETYPE=Sandybridge MKL_ENABLE_
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 test-kernels: $(STAMP)
 	$(KERNELS) HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2 -m numerics
+
+# The course as a static site in build/course/ (open build/course/index.html): every notebook and its solutions
+# executed, the docs and the study report. With the notebooks' own defaults (up to ~45 min on 2 cores); SMALL=1
+# (or make course-ci) uses the notebook tests' small sizes, as CI does.
+course: $(STAMP)
+	$(BIN)/python scripts/build_course.py $(if $(filter-out 0,$(SMALL)),--small)
+
+course-ci: $(STAMP)
+	$(BIN)/python scripts/build_course.py --small
 
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks/

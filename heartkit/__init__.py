@@ -1,9 +1,22 @@
 """heartkit: learned whole-heart mesh generation (Kong & Shadden, IEEE TMI 2022) in PyTorch.
 
-Pipeline, one subpackage per stage::
+The pipeline, one subpackage per stage, in dependency order (docs/DESIGN.md "Layout"; each
+imports only the stages above it and the leaves ``errors``, ``_log``, ``labels``, ``frames``,
+``io``, ``geometry`` and ``viz``)::
 
-    phantom -> template -> space -> nn / losses -> data -> training -> prediction -> metrics
-                                                                                     viz
+    phantom     synthetic subjects: label maps, CT/MR images, ground-truth surfaces, 4D series
+    template    label map -> template mesh (seven structures) with its vessel caps
+    space       template -> handles and biharmonic weights W (V = W P), FFD, fitting handles to targets
+    nn          the network: image encoder, graph convolutions over handles, V = W P; the baselines
+    data        cases on disk -> network samples (points, normals, volumes), augmentation
+    losses      loss terms on the network's meshes and segmentation
+    metrics     Dice, surface distances, cap quality, self-intersection, volumes over the cycle
+    training    the training loop, its state, monitor and run log, the pretrained export
+    roi         the coarse pass: localise the heart, choose the cube the model reads
+    prediction  checkpoint + image -> meshes in world mm (single volumes, 4D series, template swaps)
+    cfd         4D prediction -> simulation meshes and wall motion
+    demo        the whole job, in order, on phantoms
+    study       the paper's comparisons and ablations, trained and tested alike
 
 Frames are named everywhere (see :mod:`heartkit.frames`): ``world`` (mm, RAS),
 ``voxel`` (array index) and ``grid`` (the network's ``[-1, 1]^3``).

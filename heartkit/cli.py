@@ -12,6 +12,7 @@ import importlib
 import logging
 import sys
 
+from . import __version__
 from .errors import HeartkitError
 
 #: subcommand -> (module, one-line help)
@@ -31,14 +32,17 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
-
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole parser; with ``only``, the subcommand modules other than ``only``'s are not imported (their
+    one-line help comes from :data:`COMMANDS`), so ``heartkit --help`` and one subcommand start fast."""
     p = argparse.ArgumentParser(prog="heartkit", description="Learned whole-heart mesh generation, on a CPU.")
     p.add_argument("--version", action="version", version=f"heartkit {__version__}")
     p.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for name, (mod, help_) in COMMANDS.items():
+        if only is not None and name != only:
+            sub.add_parser(name, help=help_, add_help=False)
+            continue
         m = importlib.import_module(mod)
         sp = sub.add_parser(name, help=help_, description=(m.__doc__ or help_).strip().splitlines()[0])
         m.configure(sp)
@@ -46,8 +50,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _command_of(argv: list[str]) -> str:
+    """The subcommand named in ``argv`` ("" when none): the first word that is not an option."""
+    for a in argv:
+        if not a.startswith("-"):
+            return a if a in COMMANDS else ""
+    return ""
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=_command_of(argv))
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose + 1, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")

@@ -4,21 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def icosphere(radius=1.0, center=(0.0, 0.0, 0.0), nsub=2):
-    """(V, F): an outward icosphere."""
-    import pyvista as pv
-
-    s = pv.Icosphere(radius=radius, center=center, nsub=nsub)
-    return np.asarray(s.points, np.float64), s.faces.reshape(-1, 4)[:, 1:].astype(np.int64)
+from _mesh_helpers import sphere
 
 
 def two_sphere_template(nsub=2):
     """A Template of two overlapping spheres (structures 1 and 2), grid frame."""
     from heartkit.template import Template
 
-    V1, F1 = icosphere(0.35, (-0.2, 0.0, 0.0), nsub)
-    V2, F2 = icosphere(0.3, (0.22, 0.05, 0.0), nsub)
+    V1, F1 = sphere(0.35, (-0.2, 0.0, 0.0), nsub)
+    V2, F2 = sphere(0.3, (0.22, 0.05, 0.0), nsub)
     V = np.vstack([V1, V2])
     F = np.vstack([F1, F2 + len(V1)])
     region = np.r_[np.ones(len(V1), np.int32), np.full(len(V2), 2, np.int32)]
@@ -31,6 +25,6 @@ def ball_tets(max_volume=0.01, nsub=2):
     """(TV, TT, n_surface): a tet mesh of the unit ball (a few hundred vertices)."""
     from heartkit.space.tets import tetrahedralize
 
-    V, F = icosphere(1.0, (0, 0, 0), nsub)
+    V, F = sphere(1.0, (0, 0, 0), nsub)
     TV, TT = tetrahedralize(V, F, max_volume=max_volume)
     return TV, TT, len(V)

@@ -34,6 +34,15 @@ def one_thread():
     torch.set_num_threads(n)
 
 
+@pytest.fixture(scope="session")
+def fx(tmp_path_factory):
+    """The prediction tests' tiny trained model (:func:`_prediction_helpers.trained`, built once per process):
+    run folder, checkpoint, space, template, a held-out case and a 3-phase series."""
+    import _prediction_helpers
+
+    return _prediction_helpers.trained(tmp_path_factory)
+
+
 def pytest_configure(config):
     """No test reaches the network: the socket guard of tests/netguard fails any non-loopback connection,
     naming the host and the calling package (the kit promises that nothing is downloaded at run time)."""
@@ -63,6 +72,7 @@ def pytest_report_header(config):
 NUMERICS = {
     "test_phantom_determinism", "test_phantom_surfaces", "test_baselines_mesh", "test_frames", "test_geometry",
     "test_space_biharmonic", "test_space_geometry", "test_space_surface_ffd", "test_space_fit", "test_losses_terms",
+    "test_losses_mesh_ops",
     "test_losses_volume", "test_losses_nearest", "test_metrics_dice", "test_metrics_distance",
     "test_metrics_voxelize", "test_metrics_intersection", "test_nn_graph", "test_nn_model", "test_nn_sampling",
     "test_data_augment", "test_data_volumes", "test_notebook_05",

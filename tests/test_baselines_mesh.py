@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from heartkit.errors import FileFormatError, InputError
-from heartkit.losses import (LossConfig, MeshTopology, edge_length_loss, face_centroids, face_normals,
+from heartkit.losses import (LossConfig, MeshTopology, edge_length_loss, face_centroids, face_unit_normals,
                              laplacian_loss, total_loss, vertex_gcn_loss)
 from heartkit.nn import HeartDeformNet, ModelConfig
 from heartkit.nn.ffdnet import FFDNet, ffd_model_fn
@@ -58,7 +58,7 @@ def _batch(space, B=1, S=32):
     Bernstein FFD reproduces exactly), as face centroids / normals with their structure labels."""
     V1 = 0.9 * _template(space) + torch.tensor([0.04, -0.03, 0.02])
     F = torch.as_tensor(space.template.faces)
-    pts, nrm = face_centroids(V1, F), face_normals(V1, F)
+    pts, nrm = face_centroids(V1, F), face_unit_normals(V1, F)
     reg = torch.as_tensor(space.template.face_region).long()
     g = torch.linspace(-1, 1, S)
     occ = (torch.stack(torch.meshgrid(g, g, g, indexing="ij")).pow(2).sum(0) < 0.3).float()[None, None]

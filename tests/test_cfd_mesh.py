@@ -39,7 +39,7 @@ def written(result, tmp_path_factory):
 
 
 def test_tets_fill_the_surface(result):
-    from heartkit.cfd.tetmesh import tet_volumes
+    from heartkit.geometry import tet_volumes
 
     vt = tet_volumes(result.tet_vertices, result.tets)
     assert (vt > 0).all()

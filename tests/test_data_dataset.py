@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import _data_helpers as H
-from heartkit.data import CaseDataset, collate, find_cases, normalize_intensity
+from heartkit.data import CaseDataset, collate, normalize_intensity
+from heartkit.io.layout import find_case_files
 from heartkit.data.preprocess import CT_WINDOW
 from heartkit.errors import FileFormatError, MismatchError, MissingFileError
 from heartkit.frames import Cube, grid_to_world
@@ -86,7 +87,7 @@ def test_discovery_layouts(tmp_path):
     # a 4D series: one subject folder holding phase folders, each a case
     for p in range(2):
         H.write_case(tmp_path / "series" / "subj" / f"phase_{p:02d}", seed=p)
-    names = [c.name for c in find_cases(tmp_path / "series")]
+    names = [c.name for c in find_case_files(tmp_path / "series")]
     assert names == ["subj/phase_00", "subj/phase_01"]
     # a flat folder of <id>_image / <id>_label pairs (MMWHS-like)
     src = H.write_case(tmp_path / "tmp_case", truth=False)

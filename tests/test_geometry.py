@@ -134,3 +134,43 @@ def test_deformation_spread_of_a_rigid_shift():
     P = np.random.default_rng(1).normal(size=(100, 3))
     s = G.deformation_spread(P, P + [0.2, 0, 0], P[0])
     assert s["peak"] == pytest.approx(0.2) and s["moved_fraction"] == 1.0
+
+
+def test_edges_boundary_edges_and_measures_written_once():
+    V, F = _cube()
+    e = G.mesh_edges(F, len(V))
+    assert e.shape == (18, 2) and np.all(e[:, 0] < e[:, 1])  # 12 cube edges + 6 face diagonals
+    assert len(G.face_edges(F)) == 3 * len(F) and len(G.boundary_edges(F)) == 0
+    assert len(G.boundary_edges(F[1:])) == 3  # one triangle removed: its three edges open
+    with pytest.raises(InputError):
+        G.mesh_edges(F, 7)
+    A = G.face_area_vectors(V, F)
+    assert np.allclose(np.linalg.norm(A, axis=1), 0.5) and np.allclose(A.sum(0), 0)
+    N = G.vertex_normals(V, F)
+    assert np.allclose(np.linalg.norm(N, axis=1), 1) and np.all(np.einsum("ij,ij->i", N, V - 0.5) > 0)
+    vols = G.structure_volumes(np.vstack([V, V * 2 + 3]), np.vstack([F, F + 8]), np.r_[np.full(12, 3), np.full(12, 5)])
+    assert vols == pytest.approx({3: 1.0, 5: 8.0})
+    T = np.array([[0, 1, 3, 4]])
+    assert G.tet_volumes(V, T) == pytest.approx([1 / 6]) and G.tet_volumes(V, T[:, [0, 2, 1, 3]]) == pytest.approx([-1 / 6])
+
+
+def test_voxel_count_volumes_and_plane_basis():
+    lab = np.zeros((4, 4, 4), np.uint8)
+    lab[:2] = 3
+    lab[3, 3, 3] = 7
+    A = np.diag([2.0, 2.0, 0.5, 1.0])
+    v = G.voxel_count_volumes(lab, G.voxel_volume_mm3(A))
+    assert v.shape == (8,) and v[3] == 32 * 2.0 and v[7] == 2.0 and v[1] == 0
+    for n in (np.array([0.0, 0, 1]), np.array([1.0, 0, 0]), np.array([0.6, 0.8, 0])):
+        e1, e2 = G.plane_basis(n)
+        assert np.allclose([e1 @ n, e2 @ n, e1 @ e2], 0) and np.allclose(np.cross(e1, e2), n)
+
+
+def test_the_one_voxeliser_fills_a_cube():
+    V, F = _cube()
+    A = np.diag([0.25, 0.25, 0.25, 1.0])
+    A[:3, 3] = -0.375  # voxel centres at -0.375 + 0.25 i: i = 2..5 inside [0, 1]
+    m = G.surfaces_mask([(V, F), (V + 10, F)], (8, 8, 8), A)
+    assert m.sum() == 64 and m[2:6, 2:6, 2:6].all()
+    box, inside = G.inside_mask(V, F, (8, 8, 8), A)
+    assert inside.sum() == 64 and np.array_equal(m[box], inside)

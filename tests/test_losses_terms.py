@@ -8,7 +8,7 @@ import torch
 
 from heartkit.losses import (
     LossConfig, MeshTopology, cap_coplanarity, cap_orthogonality, consistency_loss, face_centroids,
-    face_normals, geometric_combination, match_faces, normal_loss, point_loss, segmentation_loss, total_loss,
+    face_unit_normals, geometric_combination, match_faces, normal_loss, point_loss, segmentation_loss, total_loss,
 )
 from heartkit.nn.toy import capped_cylinder, icosphere, toy_template
 
@@ -19,8 +19,8 @@ def _sphere(sub=3):
 
 
 def _terms(Vp, F, Vg):
-    cp, np_ = face_centroids(Vp, F), face_normals(Vp, F)
-    cg, ng = face_centroids(Vg, F), face_normals(Vg, F)
+    cp, np_ = face_centroids(Vp, F), face_unit_normals(Vp, F)
+    cg, ng = face_centroids(Vg, F), face_unit_normals(Vg, F)
     m = match_faces(cp, cg)
     return point_loss(cp, cg, m), normal_loss(np_, ng, m), m
 
@@ -38,7 +38,7 @@ def test_point_and_normal_zero_for_identical_and_grow_with_shift():
 
 def test_normal_loss_is_sign_aware():
     V, F = _sphere()
-    cp, nn_ = face_centroids(V, F), face_normals(V, F)
+    cp, nn_ = face_centroids(V, F), face_unit_normals(V, F)
     m = match_faces(cp, cp)
     assert float(normal_loss(-nn_, nn_, m)) == pytest.approx(8.0, rel=1e-5)  # 4 each way
 
@@ -83,33 +83,33 @@ def _cylinder():
 def test_coplanarity_zero_on_flat_cap_positive_on_tilted():
     V, F, cap, _ = _cylinder()
     cf = torch.as_tensor(np.flatnonzero(cap == 1))
-    assert float(cap_coplanarity(face_normals(V, F), cf)) < 1e-12
+    assert float(cap_coplanarity(face_unit_normals(V, F), cf)) < 1e-12
     # tilt: push the low cap's centre vertex outward -> a cone, no longer flat
     V2 = V.clone()
     V2[-2, 0] -= 0.1
-    c1 = float(cap_coplanarity(face_normals(V2, F), cf))
+    c1 = float(cap_coplanarity(face_unit_normals(V2, F), cf))
     V2[-2, 0] -= 0.1
-    c2 = float(cap_coplanarity(face_normals(V2, F), cf))
+    c2 = float(cap_coplanarity(face_unit_normals(V2, F), cf))
     assert 0 < c1 < c2
     # rotating the whole (flat) cap plane keeps it flat: coplanarity stays 0
     ring0 = V[:, 0] == V[:, 0].min()
     V3 = V.clone()
     V3[ring0, 0] += 0.3 * V3[ring0, 1]
-    assert float(cap_coplanarity(face_normals(V3, F), cf)) < 1e-10
+    assert float(cap_coplanarity(face_unit_normals(V3, F), cf)) < 1e-10
 
 
 def test_orthogonality_zero_for_right_angle_wall_positive_when_bent():
     V, F, cap, wall = _cylinder()
     cf = torch.as_tensor(np.flatnonzero(cap == 1))
     wf = torch.as_tensor(np.flatnonzero(wall == 1))
-    assert float(cap_orthogonality(face_normals(V, F), cf, wf)) < 1e-6
+    assert float(cap_orthogonality(face_unit_normals(V, F), cf, wf)) < 1e-6
     # bend (flare) the wall: widen the end ring, the wall faces tilt towards the cap normal
     V2 = V.clone()
     ring0 = V[:, 0] == V[:, 0].min()
     V2[ring0, 1:] *= 1.5
-    o = float(cap_orthogonality(face_normals(V2, F), cf, wf))
+    o = float(cap_orthogonality(face_unit_normals(V2, F), cf, wf))
     assert o > 0.1
-    assert float(cap_orthogonality(face_normals(V, F), cf, torch.zeros(0, dtype=torch.long))) == 0.0
+    assert float(cap_orthogonality(face_unit_normals(V, F), cf, torch.zeros(0, dtype=torch.long))) == 0.0
 
 
 def test_consistency():
@@ -150,7 +150,7 @@ def test_topology_from_template():
 def _perfect(t):
     V = torch.as_tensor(t.vertices, dtype=torch.float32)
     F = torch.as_tensor(t.faces)
-    batch = {"gt_points": [face_centroids(V, F)], "gt_normals": [face_normals(V, F)],
+    batch = {"gt_points": [face_centroids(V, F)], "gt_normals": [face_unit_normals(V, F)],
              "gt_region": [torch.as_tensor(t.face_region).long()]}
     out = {"blocks": [{"S": V[None], "V": V[None], "count": 0}] * 3, "seg": None}
     return V, batch, out

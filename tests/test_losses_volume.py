@@ -9,8 +9,8 @@ import pytest
 import torch
 
 from heartkit.geometry import signed_volume
-from heartkit.losses import LossConfig, MeshTopology, face_centroids, face_normals, total_loss
-from heartkit.losses.volume import enclosed_volume, volume_loss
+from heartkit.losses import LossConfig, MeshTopology, face_centroids, face_unit_normals, total_loss
+from heartkit.losses import enclosed_volume, volume_loss
 from heartkit.nn.toy import icosphere, toy_template
 
 
@@ -44,7 +44,7 @@ def test_volume_gradient_is_euler_homogeneous_and_the_loss_is_relative():
 def _perfect(t, scale=1.0):
     V = torch.as_tensor(t.vertices, dtype=torch.float32)
     F = torch.as_tensor(t.faces)
-    batch = {"gt_points": [face_centroids(V, F)], "gt_normals": [face_normals(V, F)],
+    batch = {"gt_points": [face_centroids(V, F)], "gt_normals": [face_unit_normals(V, F)],
              "gt_region": [torch.as_tensor(t.face_region).long()]}
     out = {"blocks": [{"S": scale * V[None], "V": scale * V[None], "count": 0}] * 3, "seg": None}
     return V, batch, out

@@ -6,15 +6,11 @@ import math
 
 import numpy as np
 import pytest
-import pyvista as pv
 
 from heartkit.errors import InputError
 from heartkit.metrics import Surface, assd, hausdorff, structure_distances, surface_distances
 
-
-def sphere(radius, center=(0.0, 0.0, 0.0), nsub=3):
-    s = pv.Icosphere(radius=radius, center=center, nsub=nsub)
-    return np.asarray(s.points, np.float64), s.faces.reshape(-1, 4)[:, 1:].astype(np.int64)
+from _mesh_helpers import sphere
 
 
 def test_concentric_spheres_hd_and_assd_are_the_radius_difference():

@@ -163,3 +163,40 @@ def test_a_single_case_folder(tmp_path):
     rows = evaluate_dirs(tmp_path / "pred" / "one", tmp_path / "truth" / "one", kinds=["V"], metrics=["hd"])
     assert [r["case"] for r in rows] == ["one"]
     assert rows[0]["hd.LV"] == pytest.approx(0.5, abs=0.05)
+
+
+def test_case_metrics_is_one_result_type():
+    from heartkit.metrics import CaseMetrics, mesh_labels
+    from heartkit.metrics.voxelize import mesh_to_labels
+
+    lab = truth_labels()
+    res = evaluate_case(heart_mesh(), lab, AFFINE, heart_mesh(), metrics=["dice", "hd", "volume_ml"], keep_labels=True)
+    assert isinstance(res, CaseMetrics) and list(res) == ["dice", "hd", "volume_ml"] and "assd" not in res
+    assert res.dice is res["dice"] and res.assd is None and res.get("assd", {}) == {}
+    d = res.to_dict()
+    assert list(d) == ["dice", "hd", "volume_ml"] and all(type(v) is dict for v in d.values())
+    json.dumps(d)  # plain JSON-able containers (nan allowed as in json.dumps)
+    assert res.volume_ml["LV"] == pytest.approx(4 / 3 * np.pi * RADII[3] ** 3 / 1000, rel=0.02)
+    assert np.isnan(res.volume_ml["Myo"])
+    # the helper under the Dice: the same label map as rasterising by hand
+    m = heart_mesh()
+    faces = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
+    by_hand = mesh_to_labels(np.asarray(m.points), faces, np.asarray(m.point_data["RegionId"]), lab.shape, AFFINE)
+    assert np.array_equal(res.pred_labels, by_hand) and np.array_equal(mesh_labels(m, lab.shape, AFFINE), by_hand)
+    # the default set is the paper's metrics (what per_case.csv / summary.json hold): no volumes
+    assert "volume_ml" not in evaluate_case(heart_mesh(), lab, AFFINE, heart_mesh())
+    with pytest.raises(InputError, match="keep_labels"):
+        evaluate_case(heart_mesh(), lab, AFFINE, metrics=["hd"], keep_labels=True)
+
+
+def test_evaluate_and_motion_do_not_import_each_other():
+    import ast
+    from pathlib import Path
+
+    import heartkit.metrics as hm
+
+    root = Path(hm.__file__).parent
+    for a, b in (("motion", "evaluate"), ("motion", "case")):
+        tree = ast.parse((root / f"{a}.py").read_text())
+        mods = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 1}
+        assert b not in mods, f"metrics/{a}.py imports .{b}"

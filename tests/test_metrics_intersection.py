@@ -4,15 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import pyvista as pv
 
 from heartkit.errors import InputError
 from heartkit.metrics import intersect_other_pct, self_intersecting_faces, self_intersection_pct
 
-
-def sphere(radius=5.0, center=(0.0, 0.0, 0.0), nsub=2):
-    s = pv.Icosphere(radius=radius, center=center, nsub=nsub)
-    return np.asarray(s.points, np.float64), s.faces.reshape(-1, 4)[:, 1:].astype(np.int64)
+from _mesh_helpers import sphere
 
 
 def folded(v):
@@ -23,7 +19,7 @@ def folded(v):
 
 
 def test_clean_sphere_has_none_and_a_folded_one_some():
-    v, f = sphere()
+    v, f = sphere(5.0, nsub=2)
     assert self_intersection_pct(v, f) == {"all": 0.0}
     hit = self_intersecting_faces(folded(v), f)
     fan = np.any(f == 0, axis=1)
@@ -33,8 +29,8 @@ def test_clean_sphere_has_none_and_a_folded_one_some():
 
 
 def test_per_structure_and_pooled():
-    va, fa = sphere()
-    vb, fb = sphere(center=(20.0, 0.0, 0.0))
+    va, fa = sphere(5.0, nsub=2)
+    vb, fb = sphere(5.0, (20.0, 0.0, 0.0), nsub=2)
     v = np.vstack([folded(va), vb])
     f = np.vstack([fa, fb + len(va)])
     region = np.r_[np.full(len(fa), 2), np.full(len(fb), 4)]
@@ -47,9 +43,9 @@ def test_per_structure_and_pooled():
 
 
 def test_intersect_other():
-    va, fa = sphere()
+    va, fa = sphere(5.0, nsub=2)
     for shift, crossing in ((7.0, True), (20.0, False)):
-        vb, fb = sphere(center=(shift, 0.0, 0.0))
+        vb, fb = sphere(5.0, (shift, 0.0, 0.0), nsub=2)
         v = np.vstack([va, vb])
         f = np.vstack([fa, fb + len(va)])
         region = np.r_[np.full(len(fa), 3), np.full(len(fb), 6)]
@@ -60,13 +56,13 @@ def test_intersect_other():
         else:
             assert res == {"LV": 0.0, "Ao": 0.0, "WH": 0.0}
     # nested, not touching: no crossing
-    vi, fi = sphere(radius=2.0)
+    vi, fi = sphere(2.0, nsub=2)
     res = intersect_other_pct(np.vstack([va, vi]), np.vstack([fa, fi + len(va)]), np.r_[np.full(len(fa), 1), np.full(len(fi), 3)])
     assert res["WH"] == 0.0
 
 
 def test_bad_input():
-    v, f = sphere(nsub=1)
+    v, f = sphere(5.0, nsub=1)
     with pytest.raises(InputError, match="faces"):
         self_intersection_pct(v, f[:, :2])
     v[1] = np.nan

@@ -19,7 +19,8 @@ import pytest
 from heartkit.cli import main
 from heartkit.errors import InputError, MissingFileError
 from heartkit.io import read_mesh, write_mesh
-from heartkit.metrics.motion import (CHAMBERS, ejection_fraction, evaluate_series, evaluate_series_dirs, find_series,
+from heartkit.io.layout import find_series
+from heartkit.metrics.motion import (CHAMBERS, ejection_fraction, evaluate_series, evaluate_series_dirs,
                                      mesh_volumes_ml, plot_volume_curves, summarize_series, truth_volumes_ml)
 
 ROOT = Path(__file__).resolve().parents[1]

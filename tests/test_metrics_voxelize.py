@@ -4,16 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import pyvista as pv
 
 from heartkit.errors import InputError
 from heartkit.frames import voxel_to_world
 from heartkit.metrics import ORIGINAL_PRIORITY, dice, mesh_to_labels
 
-
-def sphere(center, radius, nsub=3):
-    s = pv.Icosphere(radius=radius, center=center, nsub=nsub)
-    return np.asarray(s.points, np.float64), s.faces.reshape(-1, 4)[:, 1:].astype(np.int64)
+from _mesh_helpers import sphere
 
 
 def analytic(shape, affine, center, radius, label):
@@ -34,7 +30,7 @@ def grid():
 def test_sphere_matches_analytic_voxelisation_with_anisotropic_offset_affine(grid):
     shape, affine = grid
     center = voxel_to_world([[13.0, 11.5, 8.2]], affine)[0]
-    v, f = sphere(center, 8.0)
+    v, f = sphere(8.0, center)
     lab = mesh_to_labels(v, f, np.full(len(f), 5), shape, affine)
     ref = analytic(shape, affine, center, 8.0, 5)
     assert lab.dtype == np.uint8 and lab.shape == shape
@@ -48,7 +44,7 @@ def test_sphere_matches_analytic_voxelisation_with_anisotropic_offset_affine(gri
 def test_orientation_does_not_matter_and_per_vertex_region_works(grid):
     shape, affine = grid
     center = voxel_to_world([[14.0, 12.0, 9.0]], affine)[0]
-    v, f = sphere(center, 7.0)
+    v, f = sphere(7.0, center)
     a = mesh_to_labels(v, f, np.full(len(v), 2), shape, affine)          # per-vertex labels
     b = mesh_to_labels(v, f[:, ::-1], np.full(len(f), 2), shape, affine)  # inverted faces
     assert np.array_equal(a, b) and a.sum() > 0
@@ -57,8 +53,8 @@ def test_orientation_does_not_matter_and_per_vertex_region_works(grid):
 def test_nested_structures_smaller_wins_or_given_priority(grid):
     shape, affine = grid
     c = voxel_to_world([[14.0, 12.0, 9.0]], affine)[0]
-    vo, fo = sphere(c, 9.0)
-    vi, fi = sphere(c, 4.0)
+    vo, fo = sphere(9.0, c)
+    vi, fi = sphere(4.0, c)
     v = np.vstack([vo, vi])
     f = np.vstack([fo, fi + len(vo)])
     region = np.r_[np.full(len(fo), 1), np.full(len(fi), 3)]  # Myo outer, LV inner
@@ -75,16 +71,16 @@ def test_nested_structures_smaller_wins_or_given_priority(grid):
 
 def test_mesh_outside_the_grid_and_structure_subset(grid):
     shape, affine = grid
-    v, f = sphere((500.0, 500.0, 500.0), 5.0)
+    v, f = sphere(5.0, (500.0, 500.0, 500.0))
     assert not mesh_to_labels(v, f, np.full(len(f), 1), shape, affine).any()
     c = voxel_to_world([[14.0, 12.0, 9.0]], affine)[0]
-    v, f = sphere(c, 5.0)
+    v, f = sphere(5.0, c)
     assert not mesh_to_labels(v, f, np.full(len(f), 1), shape, affine, structures=[2]).any()
 
 
 def test_bad_input(grid):
     shape, affine = grid
-    v, f = sphere((0.0, 0.0, 0.0), 5.0, nsub=1)
+    v, f = sphere(5.0, nsub=1)
     r = np.full(len(f), 1)
     bad = v.copy()
     bad[3] = np.nan

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from heartkit.errors import FileFormatError, InputError, MismatchError
-from heartkit.losses import LossConfig, MeshTopology, face_centroids, face_normals, total_loss
+from heartkit.losses import LossConfig, MeshTopology, face_centroids, face_unit_normals, total_loss
 from heartkit.nn import HeartDeformNet, ModelConfig, default_device, load_checkpoint, save_checkpoint
 from heartkit.nn.toy import toy_space, toy_template
 
@@ -182,7 +182,7 @@ def _gt_batch(space, B, S=32):
     F = torch.as_tensor(space.template.faces)
     # ground truth: the template shrunk by 10% about its centre (a target the network can move to)
     V1 = 0.9 * V0
-    pts, nrm = face_centroids(V1, F), face_normals(V1, F)
+    pts, nrm = face_centroids(V1, F), face_unit_normals(V1, F)
     reg = torch.as_tensor(space.template.face_region).long()
     g = torch.linspace(-1, 1, S)
     occ = (torch.stack(torch.meshgrid(g, g, g, indexing="ij")).pow(2).sum(0) < 0.3).float()[None, None]

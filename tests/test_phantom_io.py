@@ -53,7 +53,7 @@ def test_affine_maps_anatomical_points_to_their_voxels(written):
     pose = Pose(p["pose"], p["warp"], p["warp_modes"])
     g = heart.info["lv"]
     u = np.array(heart.info["long_axis"])
-    from heartkit.phantom.anatomy import BASE_CENTER
+    from heartkit.phantom.lv import BASE_CENTER
 
     lv_mid = BASE_CENTER + 0.45 * g["L"] * u  # halfway down the LV cavity
     wall = BASE_CENTER + (0.45 * g["L"]) * u + (g["b"] + 0.5 * g["T"]) * np.array(heart.info["septal_axis"])

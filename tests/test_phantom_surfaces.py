@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from heartkit.phantom import generate_subject, reference_subject
-from heartkit.geometry.label_surfaces import label_surfaces
+from heartkit.geometry import label_surfaces
 
 
 def _edges_and_euler(faces):

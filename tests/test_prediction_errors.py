@@ -21,11 +21,6 @@ class NotATensor:
 
 
 @pytest.fixture(scope="module")
-def fx(tmp_path_factory):
-    return H.trained(tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
 def predictor(fx):
     from heartkit.prediction import Predictor
 

@@ -18,11 +18,6 @@ from heartkit.prediction.predictor import check_fit_mode
 
 
 @pytest.fixture(scope="module")
-def fx(tmp_path_factory):
-    return H.trained(tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
 def seg8(fx, tmp_path_factory):
     """The tiny recipe with an 8-class head, trained for a few steps (its segmentation is poor: that is fine)."""
     from heartkit.phantom.cohort import write_cohort

@@ -20,11 +20,6 @@ from heartkit.frames import Cube, grid_to_world
 
 
 @pytest.fixture(scope="module")
-def fx(tmp_path_factory):
-    return H.trained(tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
 def predictor(fx):
     from heartkit.prediction import Predictor
 

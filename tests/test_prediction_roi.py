@@ -38,11 +38,6 @@ class StubLocaliser(torch.nn.Module):
         return torch.from_numpy(np.where(inside, 10.0, -10.0).reshape((1, 1) + (out.size,) * 3).astype(np.float32))
 
 
-@pytest.fixture(scope="module")
-def fx(tmp_path_factory):
-    return H.trained(tmp_path_factory)
-
-
 def _predictor(fx, centre=None):
     from heartkit.prediction import Predictor
 

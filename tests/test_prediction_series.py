@@ -17,11 +17,6 @@ from heartkit.labels import STRUCTURES
 
 
 @pytest.fixture(scope="module")
-def fx(tmp_path_factory):
-    return H.trained(tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
 def stacked(fx):
     """The series' three phase images as one 4D NIfTI ``[I, J, K, 3]`` (int16 HU, as the phases are)."""
     from heartkit.io.nifti import read_nifti, write_nifti

@@ -105,11 +105,6 @@ def test_bad_series_api(bad, key):
     assert _NoNetwork.calls == 0
 
 
-@pytest.fixture(scope="module")
-def fx(tmp_path_factory):
-    return H.trained(tmp_path_factory)
-
-
 @pytest.mark.parametrize("key", BAD)
 def test_bad_series_cli_writes_nothing(fx, bad, key, tmp_path, capsys):
     source, culprit, _, words = bad[key]

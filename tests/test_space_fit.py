@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _space_meshes import icosphere, two_sphere_template
+from _mesh_helpers import sphere
+from _space_meshes import two_sphere_template
 from heartkit.errors import InputError
 from heartkit.frames import Cube
 from heartkit.space.fit import chamfer_residual, fit_handles, fit_series, periodic_lowpass
@@ -99,8 +100,8 @@ def test_fit_refuses_a_target_without_a_structure(space):
 
 def test_chamfer_residual_of_a_known_offset():
     """Two concentric spheres of radius 1 and 1.1: the two-sided RMS distance is about 0.1."""
-    V, _ = icosphere(1.0, nsub=4)
-    T, _ = icosphere(1.1, nsub=4)
+    V, _ = sphere(1.0, nsub=4)
+    T, _ = sphere(1.1, nsub=4)
     r = chamfer_residual(V, np.ones(len(V), int), {1: T})
     assert r[1] == pytest.approx(0.1, abs=0.01)
 

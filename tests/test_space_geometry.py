@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _space_meshes import ball_tets, icosphere, two_sphere_template
+from _mesh_helpers import sphere
+from _space_meshes import ball_tets, two_sphere_template
 from heartkit.errors import InputError, MeshError
 
 
@@ -53,7 +54,7 @@ def test_tetrahedralize_keeps_surface_and_points(union):
 def test_tetrahedralize_refuses_open_and_nonmanifold():
     from heartkit.space.tets import tetrahedralize
 
-    V, F = icosphere(1.0, nsub=1)
+    V, F = sphere(1.0, nsub=1)
     with pytest.raises(MeshError, match="not closed.*boundary edges"):
         tetrahedralize(V, F[1:])
     V2 = np.vstack([V, V + [3.0, 0, 0]])
@@ -67,7 +68,7 @@ def test_tetrahedralize_refuses_open_and_nonmanifold():
 def test_farthest_point_sampling_is_deterministic_spread_and_nested():
     from heartkit.space.handles import edge_graph, farthest_point_sampling
 
-    V, F = icosphere(1.0, nsub=3)
+    V, F = sphere(1.0, nsub=3)
     h = farthest_point_sampling(V, F, 50)
     assert h[0] == 0 and len(np.unique(h)) == 50
     assert np.array_equal(h, farthest_point_sampling(V, F, 50))

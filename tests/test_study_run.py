@@ -55,7 +55,7 @@ def test_every_arm_and_every_table(study):
 
 def test_a_finished_study_resumes_without_training_again(study):
     before = {a.name: (study / "arms" / a.name / "eval.json").stat().st_mtime_ns for a in ARMS}
-    r = _study(study)
+    r = _study(study, "--resume")
     assert r.returncode == 0, r.stderr[-3000:]
     assert "0 arm(s) to run" in r.stderr
     assert before == {a.name: (study / "arms" / a.name / "eval.json").stat().st_mtime_ns for a in ARMS}

@@ -6,12 +6,7 @@ import pytest
 from heartkit.errors import InputError, MeshError
 from heartkit.template.checks import check_surface, edge_counts, signed_volume, surface_report
 
-
-def _sphere():
-    import pyvista as pv
-
-    m = pv.Icosphere(radius=2.0, nsub=2)
-    return np.asarray(m.points, float), np.asarray(m.faces).reshape(-1, 4)[:, 1:].astype(np.int64)
+from _mesh_helpers import sphere
 
 
 def _torus():
@@ -22,7 +17,7 @@ def _torus():
 
 
 def test_closed_sphere_passes_and_volume_is_exact():
-    V, F = _sphere()
+    V, F = sphere(2.0, nsub=2)
     r = check_surface(V, F, name="sphere")
     assert r["closed"] and r["manifold"] and r["oriented"] and r["outward"]
     assert r["genus"] == 0 and r["components"] == 1 and r["euler"] == 2
@@ -32,19 +27,19 @@ def test_closed_sphere_passes_and_volume_is_exact():
 
 
 def test_open_surface_names_boundary_edges():
-    V, F = _sphere()
+    V, F = sphere(2.0, nsub=2)
     with pytest.raises(MeshError, match=r"LA.*not closed, 3 boundary edges"):
         check_surface(V, F[1:], name="structure 2 (LA)")
 
 
 def test_inward_surface_is_refused():
-    V, F = _sphere()
+    V, F = sphere(2.0, nsub=2)
     with pytest.raises(MeshError, match="inward"):
         check_surface(V, F[:, ::-1].copy())
 
 
 def test_one_flipped_face_is_misoriented():
-    V, F = _sphere()
+    V, F = sphere(2.0, nsub=2)
     F = F.copy()
     F[0] = F[0, ::-1]
     r = surface_report(V, F)
@@ -54,7 +49,7 @@ def test_one_flipped_face_is_misoriented():
 
 
 def test_nonmanifold_edge_is_found():
-    V, F = _sphere()
+    V, F = sphere(2.0, nsub=2)
     # a fin: one extra triangle on an existing edge makes that edge carry three faces
     a, b = F[0, 0], F[0, 1]
     V2 = np.vstack([V, [[5.0, 5.0, 5.0]]])
@@ -77,7 +72,7 @@ def test_torus_has_genus_one():
 
 
 def test_two_components_counted():
-    V, F = _sphere()
+    V, F = sphere(2.0, nsub=2)
     V2 = np.vstack([V, V + 10])
     F2 = np.vstack([F, F + len(V)])
     assert surface_report(V2, F2)["components"] == 2

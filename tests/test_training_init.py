@@ -43,15 +43,16 @@ def flat(tmp_path_factory):
 
 
 def test_flat_layout_cases_and_truth_from_labels(flat, tmp_path):
-    from heartkit.data import CaseDataset, find_cases
+    from heartkit.data import CaseDataset
+    from heartkit.io.layout import find_case_files
     from heartkit.data.surfaces import truth_from_labels
     from heartkit.phantom import generate_subject
 
-    cases = find_cases(flat)
+    cases = find_case_files(flat)
     assert [c.name for c in cases] == ["p0", "p1"]
     assert all(c.label is not None and c.truth is None and c.subject is None for c in cases)
     assert cases[1].label.name == "p1_label.nii.gz"
-    assert [c.name for c in find_cases(flat / "p1_image.nii.gz")] == ["p1"]  # one flat image file works too
+    assert [c.name for c in find_case_files(flat / "p1_image.nii.gz")] == ["p1"]  # one flat image file works too
     ds = CaseDataset(flat, size=32, modality="ct", max_points=None)
     for i, seed in enumerate((3, 4)):
         rec = ds.record(i)

@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from heartkit.geometry import farthest_points
+from heartkit.geometry import deformation_spread, farthest_points
 from heartkit.errors import InputError, MismatchError
 from heartkit.frames import Cube
 from heartkit.space import DeformationSpace
 from heartkit.template import Template
-from heartkit.viz.explorer import ControlBasis, HandleExplorer, as_bases, deformation_spread
+from heartkit.viz.bases import ControlBasis, as_bases
+from heartkit.viz.explorer import HandleExplorer
 
 
 def _ellipsoid_template() -> Template:

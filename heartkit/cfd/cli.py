@@ -7,7 +7,7 @@ wall motion (``OUT/motion/frame_NNN.vtp``, ``OUT/motion.pvd``, ``OUT/motion/<fac
 
 from __future__ import annotations
 
-from pathlib import Path
+from ..io.output import add_output_flags, refuse_existing
 
 
 def configure(p):
@@ -21,16 +21,14 @@ def configure(p):
                    "frames, else 1.0)")
     p.add_argument("--edge-mm", type=float, default=3.0, help="target tet edge in mm: TetGen's maximum volume is "
                    "edge^3 / (6 sqrt 2) (default 3.0)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder")
+    add_output_flags(p)
 
 
 def run(args) -> int:
-    from ..errors import InputError, OutputExistsError
+    from ..errors import InputError
     from .pipeline import cfd_mesh
 
-    out = Path(args.out)
-    if out.exists() and not args.overwrite:
-        raise OutputExistsError(f"--out: {out} already exists (pass --overwrite to replace it)")
+    out = refuse_existing(args.out, args.overwrite)
     if args.frames < 2:
         raise InputError(f"--frames: need at least 2, got {args.frames}")
     if args.period is not None and not args.period > 0:

@@ -18,6 +18,9 @@ import numpy as np
 from .._log import get_logger, progress
 from ..errors import InputError, MismatchError
 from ..frames import grid_to_world
+from ..geometry import face_area_vectors, face_normals, signed_volume, to_polydata
+from ..io.layout import SUBJECT
+from ..io.nifti import read_nifti_header
 from ..template.core import Template
 from .motion import Motion, fit_motion, frame_times, phase_times
 from .snap import cap_planarity, remove_self_intersections, snap_caps
@@ -41,8 +44,8 @@ def boundary_flux(vertices, faces, velocity) -> float:
     Returns:
         mm^3/s (for a closed surface this is the exact rate of change of its enclosed volume).
     """
-    V, F, U = np.asarray(vertices), np.asarray(faces), np.asarray(velocity)
-    N = 0.5 * np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    F, U = np.asarray(faces), np.asarray(velocity)
+    N = face_area_vectors(vertices, F)
     return float(np.einsum("ij,ij->", N, U[F].mean(1)))
 
 
@@ -97,8 +100,6 @@ class CfdResult:
 
     def frame_mesh(self, j: int):
         """Frame ``j``'s boundary (world mm) with ``ModelFaceID``, ``Displacement`` and ``Velocity``."""
-        from ..geometry import to_polydata
-
         m = to_polydata(self.positions[j], self.faces)
         m.cell_data["ModelFaceID"] = self.face_id
         m.point_data["Displacement"] = self.displacements[j]
@@ -139,27 +140,20 @@ def check_template_frame(template: Template, space, name: str = "--template") ->
 
 def series_period(source) -> float | None:
     """Cycle length (s) of a 4D NIfTI from its time step (pixdim[4] x frames, units from xyzt_units); None if unknown."""
-    import nibabel as nib
-
     p = Path(source)
     if p.is_dir() or not p.exists():
         return None
-    img = nib.load(str(p))
-    if len(img.shape) != 4:
+    h = read_nifti_header(p)
+    if len(h.shape) != 4 or h.time_step_s is None:
         return None
-    dt = float(img.header["pixdim"][4])
-    unit = img.header.get_xyzt_units()[1]
-    scale = {"sec": 1.0, "msec": 1e-3, "usec": 1e-6}.get(unit)
-    if not dt > 0 or scale is None:
-        return None
-    return dt * scale * img.shape[3]
+    return h.time_step_s * h.shape[3]
 
 
 def _phase_fractions(source, n: int):
     p = Path(source) if not isinstance(source, (list, tuple)) else None
-    if p is not None and p.is_dir() and (p / "subject.json").exists():
+    if p is not None and p.is_dir() and (p / SUBJECT).exists():
         try:
-            f = json.loads((p / "subject.json").read_text()).get("phase_values")
+            f = json.loads((p / SUBJECT).read_text()).get("phase_values")
         except (OSError, ValueError):
             f = None
         if f is not None and len(f) == n:
@@ -178,8 +172,6 @@ def cfd_from_phases(phase_vertices, template: Template, frames: int = 50, period
         frames: N frames over one cycle. period: cycle length, s.
         edge_mm: target tet edge (mm). fractions: ``(P,)`` phase times / period (default ``i / P``).
     """
-    from ..geometry import signed_volume
-
     t0 = time.perf_counter()
     X = np.asarray(phase_vertices, np.float64)
     if X.ndim != 3 or X.shape[1:] != (template.n_vertices, 3):
@@ -218,7 +210,7 @@ def cfd_from_phases(phase_vertices, template: Template, frames: int = 50, period
     plan0 = cap_planarity(pos[0], F, fid)
     plan_frames = max(max(cap_planarity(P, F, fid).values()) for P in pos)
     areas = {}
-    N = 0.5 * np.linalg.norm(np.cross(pos[0][F[:, 1]] - pos[0][F[:, 0]], pos[0][F[:, 2]] - pos[0][F[:, 0]]), axis=1)
+    N = face_normals(pos[0], F)[1]
     for k, nm in enumerate(names, start=1):
         areas[nm] = float(N[fid == k].sum())
     quality_d = {

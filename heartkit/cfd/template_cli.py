@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from ..io.output import add_output_flags
+
 
 def configure(p):
     p.add_argument("kind", choices=("lv", "lh"), help="lv: LV blood pool, mitral and aortic caps; lh: LA + LV + aortic "
                    "root, four pulmonary-vein caps and the aortic outlet")
     p.add_argument("--out", required=True, help="the template .vtp to write (refused if it exists, unless --overwrite)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    add_output_flags(p)
 
 
 def run(args) -> int:

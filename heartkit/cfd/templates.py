@@ -46,8 +46,10 @@ from .._log import get_logger
 from ..errors import InputError, MeshError
 from ..frames import grid_to_world, world_to_grid
 from ..template.core import Template
-from ..geometry import (boundary_loops, fit_plane, mask_isosurface, plane_distance, polydata_faces, remove_unreferenced, signed_volume, to_polydata,
-                        triangle_min_angles, vertex_adjacency, vertex_neighbors)
+from ..geometry import (boundary_edges, boundary_loops, check_surface, face_normals, fit_plane, mask_isosurface,
+                        mesh_edges, plane_basis, plane_distance, polydata_faces, remove_unreferenced,
+                        self_intersecting_faces, signed_volume, surfaces_mask, to_polydata, triangle_min_angles,
+                        vertex_adjacency, vertex_neighbors, vertex_normals)
 
 log = get_logger(__name__)
 
@@ -101,7 +103,7 @@ def _rim_plane(V, F, W, G):
     import igl
 
     d = np.asarray(igl.signed_distance(V, W, G)[0]).ravel()
-    e = np.unique(np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), 1), axis=0)
+    e = mesh_edges(F)
     cross = e[(d[e[:, 0]] < 0) != (d[e[:, 1]] < 0)]
     if len(cross) < 6:
         raise MeshError("template: the structures do not meet (no contact curve to place a cap on)")
@@ -147,18 +149,15 @@ def cut_planes(kind: str, base: Template) -> list[CutPlane]:
 
 
 def _mask(parts, spacing: float, margin: float = 8.0):
-    """Union of closed surfaces as a boolean voxel mask: ``(mask [I, J, K], origin (3,) world mm)``."""
-    import igl
-
+    """Union of closed surfaces (world mm) as a voxel mask: ``(mask [I, J, K] bool, origin (3,) world mm, centres (p, 3))``."""
     allv = np.vstack([v for v, _ in parts])
     lo = np.floor((allv.min(0) - margin) / spacing) * spacing
     hi = allv.max(0) + margin
     axes = [np.arange(a, b + spacing, spacing) for a, b in zip(lo, hi)]
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-    m = np.zeros(len(pts), bool)
-    for v, f in parts:
-        m |= np.abs(np.asarray(igl.fast_winding_number(v, f, pts))) > 0.5
-    return m.reshape([len(a) for a in axes]), lo, pts
+    A = np.diag([spacing, spacing, spacing, 1.0])
+    A[:3, 3] = lo
+    return surfaces_mask(parts, [len(a) for a in axes], A), lo, pts
 
 
 def _remove_beyond(mask, pts, plane: CutPlane) -> np.ndarray:
@@ -225,9 +224,7 @@ def _trim(V, F, plane: CutPlane):
     F = F[keep]
     # a clean, simple boundary: drop faces that pinch it, keep the largest piece
     for _ in range(20):
-        e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-        key = {tuple(x) for x in e.tolist()}
-        bnd = np.array([(a, b) for a, b in e.tolist() if (b, a) not in key], np.int64).reshape(-1, 2)
+        bnd = boundary_edges(F)
         cnt = np.bincount(bnd[:, 0], minlength=len(V)) if len(bnd) else np.zeros(len(V), int)
         fb = np.zeros(len(F), int)  # boundary edges per face
         ekey = {tuple(x): i for i, x in enumerate(bnd.tolist())}
@@ -238,15 +235,11 @@ def _trim(V, F, plane: CutPlane):
         if not bad.any():
             break
         F = F[~bad]
-    import scipy.sparse as sp
-
-    nf = len(F)
     A2 = vertex_adjacency(F, len(V))
     _, vlab = cg.connected_components(A2, directed=False)
     flab = vlab[F[:, 0]]
     big = np.bincount(flab).argmax()
     F = F[flab == big]
-    del sp, nf
     return V, F
 
 
@@ -257,7 +250,6 @@ def _tangential_relax(V, F, fixed, iterations: int = 30, step: float = 0.5):
     """
     import scipy.sparse as sp
 
-
     A = vertex_adjacency(F, len(V))
     deg = np.asarray(A.sum(1)).ravel()
     Dinv = sp.diags(1.0 / np.maximum(deg, 1))
@@ -265,11 +257,7 @@ def _tangential_relax(V, F, fixed, iterations: int = 30, step: float = 0.5):
     V = V.copy()
     free = ~fixed
     for _ in range(iterations):
-        N = np.zeros_like(V)
-        fn = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-        for k in range(3):
-            np.add.at(N, F[:, k], fn)
-        N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+        N = vertex_normals(V, F)
         d = M @ V - V
         d -= np.einsum("ij,ij->i", d, N)[:, None] * N
         V[free] += step * d[free]
@@ -285,13 +273,6 @@ def _resample_loop(P) -> np.ndarray:
     return np.stack([np.interp(want, t, Q[:, k]) for k in range(3)], 1)
 
 
-def _plane_basis(n):
-    a = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
-    e1 = np.cross(n, a)
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(n, e1)
-
-
 def cap_loop(V, loop, centre, normal, edge_mm: float, relax: int = 8):
     """Triangulate a planar loop: ``(new_points (q, 3), cap_faces (g, 3))`` with ids ``< n`` = ``loop``'s
     vertices and ``n + i`` = ``new_points[i]`` (``n = len(V)``); faces oriented along ``normal``.
@@ -304,7 +285,7 @@ def cap_loop(V, loop, centre, normal, edge_mm: float, relax: int = 8):
     from matplotlib.path import Path as MPath
     from scipy.spatial import Delaunay, cKDTree
 
-    e1, e2 = _plane_basis(normal)
+    e1, e2 = plane_basis(normal)
     L = V[loop] - centre
     uv = np.stack([L @ e1, L @ e2], 1)
     h = float(np.mean(np.linalg.norm(np.roll(uv, -1, 0) - uv, axis=1)))
@@ -325,7 +306,7 @@ def cap_loop(V, loop, centre, normal, edge_mm: float, relax: int = 8):
         cen = allp[tri].mean(1)
         tri = tri[poly.contains_points(cen)]
         # every loop edge must be a triangle edge
-        edges = {tuple(sorted(e)) for t in tri.tolist() for e in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0]))}
+        edges = {tuple(e) for e in mesh_edges(tri).tolist()}
         missing = [k for k in range(m) if tuple(sorted((k, (k + 1) % m))) not in edges]
         if not missing:
             break
@@ -371,8 +352,6 @@ def build_simulation_template(kind: str, base: Template | None = None, spacing_m
     """
     import igl
 
-    from ..geometry import self_intersecting_faces
-    from ..geometry import check_surface
     from ..template.defaults import default_template
 
     if kind not in SIM_KINDS:
@@ -430,8 +409,6 @@ def build_simulation_template(kind: str, base: Template | None = None, spacing_m
         face_id = np.concatenate([face_id, np.full(len(cf), w + 2, np.int32)])
     F = np.vstack(allF)
     # loops run with the wall's orientation; cap faces must run against them
-    from ..geometry import face_normals
-
     for w in range(len(planes)):
         sel = face_id == w + 2
         if (face_normals(V, F[sel])[0] @ final[w][1]).mean() < 0:

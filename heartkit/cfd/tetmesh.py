@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._log import get_logger
+from ..geometry import tet_volumes
 
 log = get_logger(__name__)
 
@@ -38,12 +39,6 @@ def tet_mesh(vertices, faces, edge_mm: float, quality: float = 1.5, name: str = 
     from ..space.tets import tetrahedralize
 
     return tetrahedralize(vertices, faces, max_volume=max_volume_for_edge(edge_mm), quality=quality, name=name)
-
-
-def tet_volumes(TV, TT) -> np.ndarray:
-    """``(m,)`` signed tet volumes (units of TV cubed; positive for positive orientation)."""
-    a, b, c, d = (TV[TT[:, i]] for i in range(4))
-    return np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) / 6.0
 
 
 def tet_quality(TV, TT) -> dict:

@@ -27,6 +27,7 @@ from ..io import atomic_write_json
 from ..io.atomic import atomic_write_bytes
 from ..io.mesh import write_mesh
 from ..geometry import to_polydata
+from ..viz.report import new_figure, save_figure
 from .tetmesh import tets_of_faces
 
 __all__ = ["write_layout", "write_displacement_dat", "read_displacement_dat"]
@@ -80,12 +81,9 @@ def read_displacement_dat(path):
 
 
 def _volume_figure(path, res) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
+    """``volume_curve.png``: the cavity volume (mL) and dV/dt (mL/s) against time (s)."""
+    fig = new_figure((9, 3.4), layout=None)
+    ax = fig.subplots(1, 2)
     ax[0].plot(res.times, res.volumes_ml, "-", label="spline frames")
     ax[0].plot(res.phase_times, res.phase_volumes_ml, "o", label="predicted phases")
     ax[0].set_xlabel("time (s)")
@@ -97,10 +95,7 @@ def _volume_figure(path, res) -> None:
     ax[1].set_ylabel("dV/dt (mL/s)")
     fig.suptitle(f"{res.name}: {len(res.phase_times)} phases, {len(res.times)} frames, period {res.period:g} s", fontsize=9)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+    save_figure(fig, path)
 
 
 def write_layout(folder, res) -> list[Path]:

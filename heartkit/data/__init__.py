@@ -6,7 +6,7 @@ ground-truth surfaces together, ``collate`` batches samples for the network.
 """
 
 from .augment import AugmentConfig, Augmentation, augmentation_rng, sample_augmentation
-from .dataset import CaseDataset, CaseFiles, collate, find_cases
+from .dataset import CaseDataset, collate
 from .preprocess import cube_for_box, cube_grid_points, normalize_intensity, points_to_grid, sample_volume
 
 __all__ = [
@@ -15,9 +15,7 @@ __all__ = [
     "augmentation_rng",
     "sample_augmentation",
     "CaseDataset",
-    "CaseFiles",
     "collate",
-    "find_cases",
     "cube_for_box",
     "cube_grid_points",
     "normalize_intensity",

@@ -22,11 +22,12 @@ image. Everything is drawn from a :class:`numpy.random.Generator`, seeded per
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
+from ..io.jsonable import config_from_dict
 
 __all__ = [
     "AugmentConfig",
@@ -96,13 +97,7 @@ class AugmentConfig:
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "AugmentConfig":
-        d = dict(d or {})
-        known = {f.name for f in fields(cls)}
-        bad = sorted(set(d) - known - {"enabled"})
-        if bad:
-            raise InputError(f"augment: unknown keys {bad} (known: {sorted(known)})")
-        d.pop("enabled", None)
-        return cls(**d)
+        return config_from_dict(cls, dict(d or {}), "augment", ignore=("enabled",))
 
     def to_dict(self) -> dict:
         return asdict(self)

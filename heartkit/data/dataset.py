@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +29,7 @@ import torch
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError, MissingFileError
 from ..frames import Cube
+from ..io.layout import IMAGE, LABEL, TRUTH, CaseFiles, find_case_files
 from .augment import AugmentConfig, augmentation_rng, sample_augmentation
 from .preprocess import (BACKGROUND, check_modality, cube_grid_points, grid_to_voxel_coords, guess_modality,
                          normalize_intensity, points_to_grid, sample_at)
@@ -37,64 +37,10 @@ from .surfaces import label_volumes, read_truth, subsample, truth_from_labels, t
 
 log = get_logger(__name__)
 
-__all__ = ["CaseFiles", "CaseDataset", "collate", "find_cases", "CACHE_VERSION"]
+__all__ = ["CaseDataset", "collate", "CACHE_VERSION"]
 
 #: bump when the cached record's content changes
 CACHE_VERSION = 2
-
-
-@dataclass(frozen=True)
-class CaseFiles:
-    """The files of one case (``label``/``truth``/``subject`` may be ``None``)."""
-
-    name: str
-    image: Path
-    label: Path | None
-    truth: Path | None
-    subject: Path | None
-
-
-def find_cases(root_or_paths, image_name: str = "image.nii.gz", label_name: str = "label.nii.gz", truth_name: str = "truth.vtp", subject_name: str = "subject.json") -> list[CaseFiles]:
-    """Every case under ``root_or_paths``, sorted by name.
-
-    Args:
-        root_or_paths: a folder (searched recursively), a case folder, an image file,
-            or a list of those.
-        image_name: the image file of a case folder, or a pattern with one ``*``
-            (``"*_image.nii.gz"``) whose ``*`` is the case id. A plain name that matches
-            nothing under a folder falls back to the flat layout ``*_`` + each name
-            (``<id>_image.nii.gz``, ``<id>_label.nii.gz``, ``<id>_truth.vtp`` ...).
-        label_name, truth_name, subject_name: the matching files; with a pattern
-            image name they may use the same ``*``.
-    Returns:
-        list of :class:`CaseFiles` (names: path relative to the root, ``/``-separated).
-    Raises:
-        MissingFileError when a path does not exist or holds no case.
-    """
-    roots = [root_or_paths] if isinstance(root_or_paths, (str, Path)) else list(root_or_paths)
-    if not roots:
-        raise InputError("root_or_paths: no folders or files given")
-    plain = "*" not in image_name
-    if not plain and image_name.count("*") != 1:
-        raise InputError(f"image_name: a pattern needs exactly one '*', got {image_name!r}")
-    names = (image_name, label_name, truth_name, subject_name)
-    flat = tuple(n if "*" in n else f"*_{n}" for n in names)
-    out: dict[Path, CaseFiles] = {}
-    for r in roots:
-        r = Path(r)
-        if not r.exists():
-            raise MissingFileError(f"{r}: no such file or folder")
-        if plain and r.is_file() and r.name != image_name and r.name.endswith(f"_{image_name}"):
-            found = _cases_in(r, *flat)  # one flat-layout image file
-        else:
-            found = _cases_in(r, *names)
-        if not found and r.is_dir() and plain:
-            found = _cases_in(r, *flat)  # the flat layout <id>_image.nii.gz, <id>_label.nii.gz
-        out.update(found)
-    if not out:
-        tried = f"{image_name!r} or {flat[0]!r}" if plain else repr(image_name)
-        raise MissingFileError(f"{', '.join(map(str, roots))}: no case found (no file matching {tried})")
-    return sorted(out.values(), key=lambda c: c.name)
 
 
 def _sibling(image: Path, image_name: str, name: str) -> Path:
@@ -105,37 +51,6 @@ def _sibling(image: Path, image_name: str, name: str) -> Path:
     if image.name.endswith(image_name):
         return image.parent / (image.name[: len(image.name) - len(image_name)] + name.replace("*", ""))
     return image.parent / name
-
-
-def _cases_in(r: Path, image_name: str, label_name: str, truth_name: str, subject_name: str) -> dict[Path, CaseFiles]:
-    """The cases of one root of :func:`find_cases`, keyed by resolved image path."""
-    star = "*" in image_name
-    out: dict[Path, CaseFiles] = {}
-    if r.is_file():
-        images, base = [r], r.parent
-    elif not star and (r / image_name).is_file():
-        images, base = [r / image_name], r.parent  # r is itself a case folder
-    else:
-        images, base = sorted(r.rglob(image_name)), r
-    for img in images:
-        if img.name.startswith("."):
-            continue  # temporary files of atomic writes
-        if star:
-            pre, post = image_name.split("*")
-            ok = img.name.startswith(pre) and img.name.endswith(post) and len(img.name) >= len(pre) + len(post)
-            cid = img.name[len(pre): len(img.name) - len(post)] if ok else img.name
-            sub = lambda pat, d=img.parent, cid=cid: d / pat.replace("*", cid)  # noqa: E731
-            rel = img.parent.relative_to(base) / cid
-        else:
-            sub = lambda pat, d=img.parent: d / pat  # noqa: E731
-            rel = img.parent.relative_to(base)
-            if rel == Path("."):
-                rel = Path(img.parent.name)
-        lab, tru, subj = sub(label_name), sub(truth_name), sub(subject_name)
-        out[img.resolve()] = CaseFiles(
-            rel.as_posix(), img, lab if lab.is_file() else None, tru if tru.is_file() else None, subj if subj.is_file() else None
-        )
-    return out
 
 
 def _file_key(p: Path | None):
@@ -162,7 +77,7 @@ class CaseDataset(torch.utils.data.Dataset):
     """Cases resampled to a ``size^3`` cube, as training samples.
 
     Args:
-        root_or_paths: folder(s) or file(s), see :func:`find_cases`.
+        root_or_paths: folder(s) or file(s), see :func:`heartkit.io.layout.find_case_files`.
         size: voxels per axis of the model's cube.
         modality: ``"ct"`` / ``"mr"`` for every case, or ``None`` to read each case's
             ``subject.json`` (``modality`` at the top or in ``params``), guessing from
@@ -179,8 +94,8 @@ class CaseDataset(torch.utils.data.Dataset):
     """
 
     def __init__(self, root_or_paths, size: int = 64, modality: str | None = None, augment=None, seed: int = 0,
-                 cache_dir=None, image_name: str = "image.nii.gz", label_name: str = "label.nii.gz",
-                 truth_name: str = "truth.vtp", max_points: int | None = None, fit: str = "max",
+                 cache_dir=None, image_name: str = IMAGE, label_name: str = LABEL,
+                 truth_name: str = TRUTH, max_points: int | None = None, fit: str = "max",
                  require_labels: bool = True):
         if int(size) < 8:
             raise InputError(f"size: the cube needs at least 8 voxels per axis, got {size}")
@@ -194,7 +109,7 @@ class CaseDataset(torch.utils.data.Dataset):
         self.cache_dir = Path(cache_dir) if cache_dir else None
         self.max_points = int(max_points) if max_points else None
         self.fit = fit
-        self.cases = find_cases(root_or_paths, image_name, label_name, truth_name)
+        self.cases = find_case_files(root_or_paths, image_name, label_name, truth_name)
         if require_labels:
             missing = [c for c in self.cases if c.label is None]
             if missing:

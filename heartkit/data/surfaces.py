@@ -7,8 +7,10 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger
-from ..errors import FileFormatError
-from ..geometry import polydata_faces, region_ids
+from ..errors import FileFormatError, InputError
+from ..geometry import (label_surfaces, polydata_faces, region_ids, structure_volumes, voxel_count_volumes,
+                        voxel_volume_mm3)
+from ..io.mesh import read_mesh
 
 log = get_logger(__name__)
 
@@ -32,8 +34,6 @@ def read_truth(path, mesh=None):
         FileFormatError naming the file when it is unreadable, has no ``RegionId``,
         or says it is not in the world frame.
     """
-    from ..io.mesh import read_mesh
-
     path = Path(path)
     mesh = read_mesh(path) if mesh is None else mesh
     fd = mesh.field_data
@@ -60,7 +60,7 @@ def read_truth(path, mesh=None):
 def truth_from_labels(labels, affine, name: str = "labels"):
     """Surfaces of every structure of a label map, made as the phantom makes its ``truth.vtp``.
 
-    Uses :func:`heartkit.geometry.label_surfaces.label_surfaces` (marching cubes per
+    Uses :func:`heartkit.geometry.voxels.label_surfaces` (marching cubes per
     structure + windowed-sinc smoothing, outward normals), so ground truth taken
     from labels matches the phantom's files.
 
@@ -74,9 +74,6 @@ def truth_from_labels(labels, affine, name: str = "labels"):
     Raises:
         FileFormatError naming ``name`` when the map holds no structure.
     """
-    from ..errors import InputError
-    from ..geometry.label_surfaces import label_surfaces
-
     try:
         mesh = label_surfaces(np.asarray(labels), affine)
     except InputError as e:
@@ -91,8 +88,8 @@ def truth_volumes(path, mesh=None) -> np.ndarray:
     """Enclosed volume of every structure of a ground-truth surface file.
 
     Each structure's faces (cell ``RegionId``) are a closed, outward-oriented surface
-    (the phantom's ``truth.vtp`` is never clipped), so :func:`heartkit.geometry.signed_volume`
-    gives its volume.
+    (the phantom's ``truth.vtp`` is never clipped), so :func:`heartkit.geometry.structure_volumes`
+    gives their volumes.
 
     Args:
         path: a ``.vtp`` in world mm (as :func:`read_truth`).
@@ -103,9 +100,6 @@ def truth_volumes(path, mesh=None) -> np.ndarray:
     Raises:
         FileFormatError naming the file when it is unreadable or has no ``RegionId``.
     """
-    from ..geometry import signed_volume
-    from ..io.mesh import read_mesh
-
     path = Path(path)
     mesh = read_mesh(path) if mesh is None else mesh
     tri = mesh if mesh.is_all_triangles else mesh.triangulate()
@@ -113,12 +107,10 @@ def truth_volumes(path, mesh=None) -> np.ndarray:
     ids = region_ids(tri, F)
     if ids is None:
         raise FileFormatError(f"{path}: no RegionId array (point or cell)")
-    fr = ids[1]
     out = np.full(N_LABELS, np.nan)
-    P = np.asarray(tri.points, np.float64)
-    for r in np.unique(fr):
-        if 0 < int(r) < N_LABELS:
-            out[int(r)] = signed_volume(P, F[fr == r])
+    for r, v in structure_volumes(np.asarray(tri.points, np.float64), F, ids[1]).items():
+        if 0 < r < N_LABELS:
+            out[r] = v
     return out
 
 
@@ -137,15 +129,13 @@ def label_volumes(labels, affine) -> np.ndarray:
         background, absent structures and structures touching the border.
     """
     lab = np.asarray(labels)
-    counts = np.bincount(lab.ravel(), minlength=N_LABELS)[:N_LABELS].astype(np.float64)
+    out = voxel_count_volumes(lab, voxel_volume_mm3(affine), N_LABELS)
     border = np.zeros(N_LABELS, bool)
     for ax in range(3):
         for sl in (0, -1):
             on_face = np.unique(np.take(lab, sl, axis=ax))
             border[on_face[on_face < N_LABELS]] = True
-    vox = abs(float(np.linalg.det(np.asarray(affine, np.float64)[:3, :3])))
-    out = counts * vox
-    out[(counts == 0) | border] = np.nan
+    out[(out == 0) | border] = np.nan
     out[0] = np.nan
     return out
 

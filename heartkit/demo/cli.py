@@ -6,25 +6,28 @@ from pathlib import Path
 
 from .._log import fast_mode
 from ..errors import InputError
+from ..io.output import add_output_flags, refuse_existing
 from .plan import DemoPlan
 from .run import run_demo
 
 
 def configure(p):
-    p.add_argument("--out", default="runs/demo", help="output folder (stages already done there are reused)")
+    p.add_argument("--out", default="runs/demo", help="output folder (an existing one is refused unless --resume: "
+                   "reuse the stages done there, or --overwrite: start over)")
     p.add_argument("--fast", action="store_true", help="tiny smoke-test plan (also HEARTKIT_FAST=1)")
-    p.add_argument("--fresh", action="store_true", help="remove --out first and redo every stage")
+    add_output_flags(p, resume="continue the demo in --out: the stages already done there are reused", fresh_alias=True)
     p.add_argument("--train-minutes", type=float, default=None, help="wall-clock budget of the training stage")
     p.add_argument("--export", default=None, help="also copy the trained model, config, log and metrics to this folder (e.g. pretrained/)")
 
 
 def run(args) -> int:
+    refuse_existing(args.out, args.overwrite, args.resume, allow_empty=True)
     plan = DemoPlan.fast() if (args.fast or fast_mode()) else DemoPlan.default()
     if args.train_minutes is not None:
         if not args.train_minutes > 0:
             raise InputError(f"--train-minutes: must be positive, got {args.train_minutes}")
         plan.train_minutes = float(args.train_minutes)
-    m = run_demo(args.out, plan, fresh=args.fresh, export=args.export)
+    m = run_demo(args.out, plan, fresh=args.overwrite, export=args.export)
     for key in ("ct", "mr"):
         if key in m:
             print(f"{key.upper()}: whole-heart Dice of S {m[key]['dice_s']['WH']:.4f}, of V {m[key]['dice_v']['WH']:.4f}")

@@ -8,6 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger
+from ..io.layout import IMAGE, LABEL, TRUTH, case_folders
+from ..metrics import mesh_labels
+from ..viz.report import fmt_num, md_image, md_table
 from .plan import NAMES, STATIC_TEST, DemoPlan
 
 log = get_logger(__name__)
@@ -21,7 +24,7 @@ def roi_section(m: dict) -> str:
          f"Whole-heart Dice (S) {100 * r['dice_180']:.1f} at 180 mm, {100 * r['dice_wide']:.1f} at {r['fov_mm']:.0f} mm: "
          f"a drop of **{r['dice_drop_pts']:.1f} points**. The coarse pass puts the heart's centre "
          f"**{r['center_error_mm']:.1f} mm** (max {r['center_error_mm_max']:.1f} mm) from the labelled heart's centroid, "
-         f"in {r['localise_seconds']:.3f} s per volume.", "", "![the two passes](figures/roi_wide.png)", ""]
+         f"in {r['localise_seconds']:.3f} s per volume.", "", md_image("the two passes", "figures/roi_wide.png"), ""]
     return "\n".join(L) + "\n"
 
 
@@ -87,15 +90,14 @@ def motion_section(out: Path, motion: dict | None) -> str:
     sm = motion["summary"]
     L = ["## The cardiac cycle (held-out 4D series, last block, S)", "",
          f"Mean |LV EF error| **{sm['ef_abs_error_pts']:.1f} points**, mean LV volume error over phases and series "
-         f"**{100 * sm['lv_volume_rel_error']:.1f}%** ({sm['n_series']} series; truth: the phantom's label volumes).", "",
-         "| series | LV EF truth | LV EF predicted | |error| (pts) | RV |error| (pts) | LV volume error |", "|---|---|---|---|---|---|"]
-    for r in motion["results"]:
-        L.append(f"| {r['series']} | {100 * r['ef']['LV']['truth']:.1f} | {100 * r['ef']['LV']['pred']:.1f} | "
-                 f"{r['ef']['LV']['abs_error_pts']:.1f} | {r['ef']['RV']['abs_error_pts']:.1f} | "
-                 f"{100 * r['lv_volume_rel_error']:.1f}% |")
+         f"**{100 * sm['lv_volume_rel_error']:.1f}%** ({sm['n_series']} series; truth: the phantom's label volumes).", ""]
+    L += md_table(["series", "LV EF truth", "LV EF predicted", "|error| (pts)", "RV |error| (pts)", "LV volume error"],
+                  [[r["series"], fmt_num(r["ef"]["LV"]["truth"], 1, 100), fmt_num(r["ef"]["LV"]["pred"], 1, 100),
+                    fmt_num(r["ef"]["LV"]["abs_error_pts"], 1), fmt_num(r["ef"]["RV"]["abs_error_pts"], 1),
+                    fmt_num(r["lv_volume_rel_error"], 1, 100) + "%"] for r in motion["results"]])
     L.append("")
     for f in motion["figures"]:
-        L += [f"![volume curves]({Path(f).relative_to(out).as_posix()})", ""]
+        L += [md_image("volume curves", Path(f).relative_to(out).as_posix()), ""]
     return "\n".join(L) + "\n"
 
 
@@ -104,7 +106,6 @@ def figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space, 
     from ..frames import reorient
     from ..io.mesh import read_mesh
     from ..io.nifti import read_nifti
-    from ..metrics.voxelize import mesh_to_labels
     from ..viz.contours import save_contours
     from ..viz.render import save_render
 
@@ -115,18 +116,17 @@ def figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space, 
     for split in STATIC_TEST:
         if split not in cohorts:
             continue
-        case = sorted(p for p in cohorts[split].iterdir() if (p / "image.nii.gz").exists())[0]
-        img, aff0 = read_nifti(case / "image.nii.gz", dtype=np.float32)
-        lab, _ = read_nifti(case / "label.nii.gz")
+        case = case_folders(cohorts[split])[0]
+        img, aff0 = read_nifti(case / IMAGE, dtype=np.float32)
+        lab, _ = read_nifti(case / LABEL)
         (img, lab), aff = reorient([img, lab], aff0, "RAS")  # the figure's axial slices are RAS k-slices
         mesh = read_mesh(pred_dir / split / case.name / f"mesh_S_block{block}.vtp")
-        F = np.asarray(mesh.faces).reshape(-1, 4)[:, 1:]
-        pl = mesh_to_labels(np.asarray(mesh.points), F, np.asarray(mesh.point_data["RegionId"]), lab.shape, aff)
+        pl = mesh_labels(mesh, lab.shape, aff)
         name = f"contours_{split}.png"
         save_contours(fig_dir / name, img, lab, pl, modality="ct" if "ct" in split else "mr",
                       title=f"{case.name}: truth (dashed) vs predicted S (colour)")
         figs[f"contours_{split}"] = f"figures/{name}"
-        truth = read_mesh(case / "truth.vtp")
+        truth = read_mesh(case / TRUTH)
         name = f"render_{split}.png"
         save_render(fig_dir / name, [mesh, truth.translate((-160.0, 0, 0), inplace=False)], views=("anterior", "posterior"),
                     titles=None)
@@ -143,19 +143,16 @@ def report_md(out: Path, m: dict, ev: dict, figs: dict, plan: DemoPlan, summary:
          f"inference {m['inference_seconds_per_volume']:.3f} s per volume."
          + (f" This invocation reused stages done earlier in the same folder ({', '.join(m['reused_stages'])}); "
             "their time is not in the whole-demo time." if m.get("reused_stages") else ""), "",
-         "## Headline (held-out test subjects, last block)", "",
-         "| | " + " | ".join(NAMES + ["WH"]) + " |", "|---|" + "---|" * (len(NAMES) + 1)]
+         "## Headline (held-out test subjects, last block)", ""]
+    rows = []
     for key in ("ct", "mr"):
         if key not in m:
             continue
-        for kind in ("s", "v"):
-            d = m[key][f"dice_{kind}"]
-            L.append(f"| {key.upper()} Dice {kind.upper()} (%) | " + " | ".join(
-                "-" if d[n] is None else f"{100 * d[n]:.1f}" for n in NAMES + ["WH"]) + " |")
+        dice = [(f"{key.upper()} Dice {kind.upper()} (%)", m[key][f"dice_{kind}"]) for kind in ("s", "v")]
         if key in m.get("direct", {}):
-            d = m["direct"][key]["dice_s"]
-            L.append(f"| {key.upper()} Dice S, direct path (%) | " + " | ".join(
-                "-" if d[n] is None else f"{100 * d[n]:.1f}" for n in NAMES + ["WH"]) + " |")
+            dice.append((f"{key.upper()} Dice S, direct path (%)", m["direct"][key]["dice_s"]))
+        rows += [[title] + [fmt_num(d[n], 1, 100, missing="-") for n in NAMES + ["WH"]] for title, d in dice]
+    L += md_table([""] + NAMES + ["WH"], rows)
     path = m.get("path", {})
     if path.get("fit", "none") != "none":
         dm = m.get("direct", {}).get("motion")
@@ -164,17 +161,17 @@ def report_md(out: Path, m: dict, ev: dict, figs: dict, plan: DemoPlan, summary:
               "rows are the network's own last block (the paper's path)."
               + (f" Direct path over the cycle: LV EF error {dm['ef_abs_error_pts']:.1f} points, LV volume error "
                  f"{100 * dm['lv_volume_rel_error']:.1f}%." if dm else "")]
-    L += ["", "![a test subject: slices with labels](figures/phantom_slices.png)", "",
-          "![its ground-truth surfaces](figures/phantom_3d.png)", ""]
+    L += ["", md_image("a test subject: slices with labels", "figures/phantom_slices.png"), "",
+          md_image("its ground-truth surfaces", "figures/phantom_3d.png"), ""]
     L += ["", f"Self-intersecting faces (S, all test cases): {m['self_intersection_pct']:.3f}%. "
           f"Template's own cap coplanarity {m['template']['cap_coplanarity_mm']:.3f} mm and cap-wall orthogonality "
           f"{m['template']['cap_wall_orthogonality']:.3f} (predicted values are in the tables below).", ""]
     if "loss" in figs:
-        L += ["## Training", "", f"![loss curves]({figs['loss']})", ""]
+        L += ["## Training", "", md_image("loss curves", figs["loss"]), ""]
     for split in ("test_ct", "test_mr"):
         if f"contours_{split}" in figs:
-            L += [f"## {split}", "", f"![contours]({figs[f'contours_{split}']})", "",
-                  f"![prediction (left) and truth (right)]({figs[f'render_{split}']})", ""]
+            L += [f"## {split}", "", md_image("contours", figs[f"contours_{split}"]), "",
+                  md_image("prediction (left) and truth (right)", figs[f"render_{split}"]), ""]
     for split, e in ev.items():
         L += [f"## Metric tables: {split}", "", summary_table(e["rows"]).replace("# Evaluation summary", "").strip(), ""]
     return "\n".join(L) + "\n"
@@ -187,10 +184,9 @@ def ceiling_section(m: dict) -> str:
         return ""
     L = ["", "## The deformation space's ceiling (validation split)", "",
          "The template's handles fitted to each validation subject's true surface (no network): the best any "
-         "network could reach with these handles.", "",
-         "| handles | WH Dice (%) | WH HD (mm) | fit residual (mm) | LV volume error (%) | EF error (pts) |",
-         "|---|---|---|---|---|---|"]
-    for key, r in c["schedules"].items():
-        L.append(f"| {key} | {100 * r['dice_wh']:.1f} | {r['hd_wh']:.1f} | {r['residual_mm']:.2f} | "
-                 f"{100 * r['lv_volume_rel_error']:.1f} | {r['ef_abs_error_pts']:.1f} |")
+         "network could reach with these handles.", ""]
+    L += md_table(["handles", "WH Dice (%)", "WH HD (mm)", "fit residual (mm)", "LV volume error (%)", "EF error (pts)"],
+                  [[key, fmt_num(r["dice_wh"], 1, 100), fmt_num(r["hd_wh"], 1), fmt_num(r["residual_mm"], 2),
+                    fmt_num(r["lv_volume_rel_error"], 1, 100), fmt_num(r["ef_abs_error_pts"], 1)]
+                   for key, r in c["schedules"].items()])
     return "\n".join(L) + "\n"

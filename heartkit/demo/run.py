@@ -6,9 +6,10 @@ import shutil
 import time
 from pathlib import Path
 
-import numpy as np
-
 from .._log import fast_mode, get_logger
+from ..io.layout import IMAGE, LABEL, MANIFEST, case_folders
+from ..io.nifti import read_nifti
+from ..metrics import evaluate_case
 from .plan import SPLITS, DemoPlan
 from .report import ceiling_section, metrics_json, motion_json, motion_section, report_md, roi_section, figures
 from .stages import (demo_space, evaluate_ceiling, evaluate_motion, evaluate_roi, evaluate_static, make_cohorts,
@@ -29,12 +30,12 @@ def run_demo(out="runs/demo", plan: DemoPlan | None = None, fresh: bool = False,
     for sub in ("data", "figures", "predictions"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     log.warning("demo: 1/5 cohorts")
-    data_done = all((out / "data" / k / "manifest.json").exists() for k in SPLITS if getattr(plan, k) > 0)
+    data_done = all((out / "data" / k / MANIFEST).exists() for k in SPLITS if getattr(plan, k) > 0)
     reused = (["data"] if data_done else []) + (["training"] if (out / "train" / "summary.json").exists() else [])
     cohorts = make_cohorts(plan, out / "data")
     from ..phantom.preview import preview
 
-    first = sorted(p for p in cohorts["test_ct"].iterdir() if (p / "image.nii.gz").exists())[0] if "test_ct" in cohorts else None
+    first = case_folders(cohorts["test_ct"])[0] if "test_ct" in cohorts else None
     preview(out / "figures", subject=first, prefix="phantom")
     log.warning("demo: 2/5 template and deformation space")
     space, space_path = demo_space(out)
@@ -84,19 +85,12 @@ def reference_dice(predictor, cases) -> dict[str, float]:
     The numbers ``pretrained/metrics.json`` records under ``data_synthetic`` and that
     ``tests/test_pretrained.py`` reproduces.
     """
-    from ..io.nifti import read_nifti
-    from ..metrics.dice import dice
-    from ..metrics.voxelize import mesh_to_labels
-
     out = {}
     for c in cases:
         c = Path(c)
-        p = predictor.predict_file(c / "image.nii.gz")
-        lab, aff = read_nifti(c / "label.nii.gz")
-        m = p.mesh(-1, "S")
-        F = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
-        pl = mesh_to_labels(np.asarray(m.points), F, np.asarray(m.point_data["RegionId"]), lab.shape, aff)
-        out[f"{c.parent.name}/{c.name}"] = float(dice(pl, lab)["WH"])
+        p = predictor.predict_file(c / IMAGE)
+        lab, aff = read_nifti(c / LABEL)
+        out[f"{c.parent.name}/{c.name}"] = float(evaluate_case(p.mesh(-1, "S"), lab, aff, metrics=["dice"]).dice["WH"])
     return out
 
 

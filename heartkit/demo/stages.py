@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger, progress
+from ..io.layout import IMAGE, MANIFEST, TRUTH, case_folders, phase_name, series_folders
+from ..metrics import evaluate_case, evaluate_dirs, summary_dict, write_results
 from .plan import ROI_SEED_OFFSET, SPLITS, STATIC_TEST, VAL_SPLITS, DemoPlan
 
 log = get_logger(__name__)
@@ -30,7 +32,7 @@ def make_cohorts(plan: DemoPlan, data: Path) -> dict[str, Path]:
             continue
         kw = dict(n=n, modality=modality, seed=plan.seed + offset, crop=crop, size=plan.size, variant="wh")
         kw.update(phases=getattr(plan, f"{name}_phases")) if is4d else kw.update(phase="random")
-        if not (folder / "manifest.json").exists():
+        if not (folder / MANIFEST).exists():
             if folder.exists():
                 shutil.rmtree(folder)
             log.info("demo: generating %s (%d subjects at %d^3)", name, n, plan.size)
@@ -108,16 +110,16 @@ def predict_tests(plan: DemoPlan, cohorts: dict, run_dir: Path, space, pred_dir:
         if split not in cohorts:
             continue
         times[split] = []
-        cases = sorted(p for p in cohorts[split].iterdir() if (p / "image.nii.gz").exists())
+        cases = case_folders(cohorts[split])
         for c in progress(cases, desc=f"predict {split}"):
-            p = pred.predict_file(c / "image.nii.gz")
+            p = pred.predict_file(c / IMAGE)
             p.write(pred_dir / split / c.name)
             times[split].append(p.seconds)
     if "test_4d" in cohorts:  # whole series, every phase with the same template (vertex ids follow the cycle)
         times["test_4d"] = []
-        for series in sorted(p for p in cohorts["test_4d"].iterdir() if (p / "phase_00").is_dir()):
+        for series in series_folders(cohorts["test_4d"]):
             for t, p in enumerate(pred.predict_series(series)):
-                p.write(pred_dir / "test_4d" / series.name / f"phase_{t:02d}")
+                p.write(pred_dir / "test_4d" / series.name / phase_name(t))
                 times["test_4d"].append(p.seconds)
     return times
 
@@ -134,8 +136,6 @@ def evaluate_roi(plan: DemoPlan, checkpoint: Path, space, fig_dir: Path) -> dict
     labelled heart's centroid (mm) and its time.
     """
     from ..frames import voxel_to_world
-    from ..metrics.dice import dice
-    from ..metrics.voxelize import mesh_to_labels
     from ..phantom import generate_subject
     from ..phantom.params import random_phase
     from ..prediction import Predictor
@@ -155,12 +155,11 @@ def evaluate_roi(plan: DemoPlan, checkpoint: Path, space, fig_dir: Path) -> dict
                         ("wide", dict(size=wide_size, scanner=False, fov_mm=plan.roi_fov_mm))):
             s = generate_subject(seed, modality="ct", phase=random_phase(seed), **kw)
             p = pred.predict_array(s.image, s.affine, "ct", name=f"seed {seed} ({key})")
-            m = p.mesh(-1, "S")
-            F = np.asarray(m.faces).reshape(-1, 4)[:, 1:]
-            pl = mesh_to_labels(np.asarray(m.points), F, np.asarray(m.point_data["RegionId"]), s.labels.shape, s.affine)
+            r = evaluate_case(p.mesh(-1, "S"), s.labels, s.affine, metrics=["dice"], keep_labels=True)
+            pl = r.pred_labels
             heart = voxel_to_world(np.argwhere(s.labels > 0).mean(0, keepdims=True), s.affine)[0]
             info = p.extra["roi"]
-            row[f"dice_{key}"] = float(dice(pl, s.labels)["WH"])
+            row[f"dice_{key}"] = float(r.dice["WH"])
             row[f"center_error_mm_{key}"] = float(np.linalg.norm(np.asarray(info["heart"]["center_mm"]) - heart))
             row[f"localise_seconds_{key}"] = float(info["heart"]["seconds"])
             row[f"read_{key}"] = info["read"]
@@ -188,8 +187,6 @@ def evaluate_roi(plan: DemoPlan, checkpoint: Path, space, fig_dir: Path) -> dict
 
 def evaluate_static(cohorts: dict, pred_dir: Path, eval_dir: Path, plan: DemoPlan | None = None) -> dict:
     """Every metric of every static test case: S of each block (the fitted one too), V of the last two."""
-    from ..metrics.evaluate import evaluate_dirs, summary_dict, write_results
-
     plan = plan or DemoPlan()
     last = plan.last_block
     out = {}
@@ -222,13 +219,13 @@ def evaluate_ceiling(cohorts: dict, space) -> dict | None:
     from ..metrics.ceiling import space_ceiling
 
     cases = [c for split in ("val_ct", "val_mr") if split in cohorts
-             for c in sorted(cohorts[split].iterdir()) if (c / "truth.vtp").exists()]
-    series = sorted(p for p in cohorts["val_4d"].iterdir() if (p / "phase_00").is_dir()) if "val_4d" in cohorts else []
+             for c in case_folders(cohorts[split], TRUTH)]
+    series = series_folders(cohorts["val_4d"]) if "val_4d" in cohorts else []
     if not cases and not series:
         return None
     counts = sorted(space.counts)
     schedules = [tuple(counts[:1])] + ([tuple(counts)] if len(counts) > 1 else [])
-    return {"split": "validation", "truth": "truth.vtp", "schedules": space_ceiling(space, cases, series, schedules)}
+    return {"split": "validation", "truth": TRUTH, "schedules": space_ceiling(space, cases, series, schedules)}
 
 
 def template_reference(space) -> dict:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .arrays import check_mesh
+from .mesh import check_mesh
 
 
 def self_intersecting_pairs(vertices, faces) -> np.ndarray:

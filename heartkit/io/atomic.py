@@ -14,6 +14,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from .jsonable import json_default, json_safe  # noqa: F401  (json_safe: also heartkit.io.atomic.json_safe)
+
 
 def check_output_file(path, suffix: str, overwrite: bool = False, name: str = "--out") -> Path:
     """Refuse an output file before any work is done: wrong suffix, or already there without ``overwrite``.
@@ -76,45 +78,10 @@ def atomic_write_bytes(path, data: bytes) -> Path:
     return Path(path)
 
 
-def json_safe(o):
-    """A strict-JSON copy of ``o``: NaN and infinities become None, numpy scalars and arrays Python
-    numbers and lists, tuples lists, paths strings, dict keys strings."""
-    import math
-
-    import numpy as np
-
-    if isinstance(o, dict):
-        return {str(k): json_safe(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [json_safe(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return json_safe(o.tolist())
-    if isinstance(o, (bool, np.bool_)):
-        return bool(o)
-    if isinstance(o, (int, np.integer)):
-        return int(o)
-    if isinstance(o, (float, np.floating)):
-        return float(o) if math.isfinite(float(o)) else None
-    if isinstance(o, Path):
-        return str(o)
-    return o
-
-
 def atomic_write_json(path, obj, indent: int = 2) -> Path:
-    """Write ``obj`` as JSON to ``path`` atomically (numpy scalars and arrays allowed)."""
-
-    def default(o):
-        import numpy as np
-
-        if isinstance(o, np.generic):
-            return o.item()
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-        if isinstance(o, Path):
-            return str(o)
-        raise TypeError(f"cannot write {type(o).__name__} as JSON")
-
-    return atomic_write_bytes(path, (json.dumps(obj, indent=indent, default=default) + "\n").encode())
+    """Write ``obj`` as JSON to ``path`` atomically (numpy scalars and arrays and paths allowed,
+    :func:`~heartkit.io.jsonable.json_default`; pass ``json_safe(obj)`` for strict JSON)."""
+    return atomic_write_bytes(path, (json.dumps(obj, indent=indent, default=json_default) + "\n").encode())
 
 
 @contextlib.contextmanager

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .reading import read_with
 from ..errors import FileFormatError, MissingFileError
 from .atomic import atomic_path
 
@@ -19,10 +20,7 @@ def read_mesh(path):
     path = Path(path)
     if not path.exists():
         raise MissingFileError(f"{path}: no such file")
-    try:
-        mesh = pv.read(str(path))
-    except Exception as e:
-        raise FileFormatError(f"{path}: not a readable mesh ({type(e).__name__}: {e})") from None
+    mesh = read_with(path, lambda p: pv.read(str(p)), "mesh")
     if not isinstance(mesh, pv.PolyData):
         try:
             mesh = mesh.extract_surface()

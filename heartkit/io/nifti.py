@@ -2,12 +2,63 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import FileFormatError, InputError, MissingFileError
 from .atomic import atomic_path
+
+
+def _load(path: Path):
+    """The nibabel image of ``path`` (header read, voxel data not yet), with heartkit's errors."""
+    import nibabel as nib
+
+    if not path.exists():
+        raise MissingFileError(f"{path}: no such file")
+    try:
+        return nib.load(str(path))
+    except Exception as e:  # nibabel raises many kinds; all mean "not a readable NIfTI"
+        raise FileFormatError(f"{path}: not a readable NIfTI file ({type(e).__name__}: {e})") from None
+
+
+@dataclass(frozen=True)
+class NiftiHeader:
+    """What a NIfTI header says, without the voxel data.
+
+    Attributes:
+        shape: stored voxel counts ``(I, J, K)`` or ``(I, J, K, T)`` as ints (a trailing 4th axis of 1 is kept).
+        affine: ``(4, 4)`` float64 voxel -> world (mm, RAS) map.
+        time_step_s: seconds between frames of a 4D file (``pixdim[4]`` in its ``xyzt_units``);
+            ``None`` when not positive or the unit is unknown.
+    """
+
+    shape: tuple
+    affine: np.ndarray
+    time_step_s: float | None
+
+
+def read_nifti_header(path) -> NiftiHeader:
+    """Read a NIfTI file's header alone (no voxel data), with :func:`read_nifti`'s errors.
+
+    Args:
+        path: ``.nii`` or ``.nii.gz`` file.
+    Returns:
+        :class:`NiftiHeader`.
+    Raises:
+        MissingFileError, FileFormatError (unreadable or truncated header).
+    """
+    path = Path(path)
+    img = _load(path)
+    try:
+        shape = tuple(int(s) for s in img.shape)
+        affine = np.asarray(img.affine, np.float64)
+        dt = float(img.header["pixdim"][4])
+        scale = {"sec": 1.0, "msec": 1e-3, "usec": 1e-6}.get(img.header.get_xyzt_units()[1])
+    except Exception as e:  # nibabel raises many kinds; all mean "not a readable NIfTI"
+        raise FileFormatError(f"{path}: not a readable NIfTI file ({type(e).__name__}: {e})") from None
+    return NiftiHeader(shape, affine, dt * scale if dt > 0 and scale is not None else None)
 
 
 def read_nifti(path, ndim: int | tuple[int, ...] = 3, dtype=None, allow_nonfinite: bool = False):
@@ -25,13 +76,9 @@ def read_nifti(path, ndim: int | tuple[int, ...] = 3, dtype=None, allow_nonfinit
         MissingFileError, FileFormatError (unreadable, truncated, wrong
         dimensionality, non-finite voxels).
     """
-    import nibabel as nib
-
     path = Path(path)
-    if not path.exists():
-        raise MissingFileError(f"{path}: no such file")
+    img = _load(path)
     try:
-        img = nib.load(str(path))
         data = np.asanyarray(img.dataobj)
     except Exception as e:  # nibabel raises many kinds; all mean "not a readable NIfTI"
         raise FileFormatError(f"{path}: not a readable NIfTI file ({type(e).__name__}: {e})") from None

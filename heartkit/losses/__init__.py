@@ -6,7 +6,7 @@ The method: docs/method.md §5.
 from .caps import cap_coplanarity, cap_orthogonality
 from .combine import geometric_combination
 from .consistency import consistency_loss
-from .faces import face_centroids, face_normals
+from .mesh_ops import enclosed_volume, face_centroids, face_unit_normals
 from .nearest import NearestIndex, nearest_bruteforce, nearest_indices
 from .normal import normal_loss
 from .point import match_faces, point_loss
@@ -14,7 +14,7 @@ from .regularize import edge_length_loss, laplacian_loss, vertex_gcn_loss
 from .segmentation import segmentation_loss, soft_dice
 from .topology import MeshTopology
 from .total import LossConfig, total_loss
-from .volume import enclosed_volume, volume_loss
+from .volume import volume_loss
 
 __all__ = [
     "LossConfig", "MeshTopology", "total_loss",
@@ -22,7 +22,7 @@ __all__ = [
     "cap_coplanarity", "cap_orthogonality", "consistency_loss",
     "segmentation_loss", "soft_dice",
     "NearestIndex", "nearest_indices", "nearest_bruteforce",
-    "face_centroids", "face_normals",
+    "face_centroids", "face_unit_normals",
     "laplacian_loss", "edge_length_loss", "vertex_gcn_loss",
     "enclosed_volume", "volume_loss",
 ]

@@ -20,7 +20,6 @@ The method: docs/method.md §5.9.
 
 from __future__ import annotations
 
-import json
 from collections import defaultdict
 from dataclasses import asdict, dataclass, fields
 
@@ -28,10 +27,11 @@ import torch
 
 from .._log import get_logger
 from ..errors import InputError
+from ..io.jsonable import config_from_dict, json_safe
 from .caps import cap_coplanarity, cap_orthogonality
 from .combine import geometric_combination
 from .consistency import consistency_loss
-from .faces import face_centroids, face_normals
+from .mesh_ops import face_centroids, face_unit_normals
 from .multiclass import multiclass_loss
 from .nearest import NearestIndex
 from .normal import normal_loss
@@ -92,21 +92,17 @@ class LossConfig:
             raise InputError(f"volume_weight: must be a number >= 0, got {self.volume_weight!r}")
 
     def to_dict(self) -> dict:
-        return json.loads(json.dumps(asdict(self)))
+        return json_safe(asdict(self), finite=False)
 
     @classmethod
     def from_dict(cls, d: dict) -> "LossConfig":
-        known = {f.name for f in fields(cls)}
-        extra = sorted(set(d) - known)
-        if extra:
-            raise InputError(f"loss config: unknown keys {extra}")
-        return cls(**d)
+        return config_from_dict(cls, d, "loss config")
 
 
 def _structure_terms(X, topo: MeshTopology, gt_sub: dict, cfg: LossConfig) -> dict:
     """Point, normal and cap terms of one mesh ``X [n, 3]`` per structure present in ``gt_sub``."""
     ctr = face_centroids(X, topo.faces)
-    nrm = face_normals(X, topo.faces)
+    nrm = face_unit_normals(X, topo.faces)
     out = {}
     for r, (pts, nor, index) in gt_sub.items():
         fr = topo.region_faces[r]

@@ -9,25 +9,9 @@ from __future__ import annotations
 
 import torch
 
-__all__ = ["enclosed_volume", "volume_loss"]
+from .mesh_ops import enclosed_volume
 
-
-def enclosed_volume(X: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
-    """Signed volume of a closed triangle surface (divergence theorem), differentiable in ``X``.
-
-    ``vol = sum_f v0 . (v1 x v2) / 6``, positive for outward-oriented faces; the torch
-    twin of :func:`heartkit.geometry.signed_volume` (``tests/test_losses_volume.py`` checks
-    one against the other).
-
-    Args:
-        X: ``[n, 3]`` or ``[B, n, 3]`` float vertices, any frame (grid frame in training: the
-            result is in grid units^3).
-        faces: ``[f, 3]`` int64 vertex ids of one closed surface.
-    Returns:
-        ``[]`` or ``[B]`` volume.
-    """
-    a, b, c = X[..., faces[:, 0], :], X[..., faces[:, 1], :], X[..., faces[:, 2], :]
-    return (a * torch.cross(b, c, dim=-1)).sum(dim=(-1, -2)) / 6.0
+__all__ = ["volume_loss"]
 
 
 def volume_loss(X: torch.Tensor, faces: torch.Tensor, target: torch.Tensor | float) -> torch.Tensor:

@@ -32,16 +32,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import face_rings, plane_distance
+from ..geometry import face_area_vectors, face_rings, plane_distance
 from ..labels import STRUCTURES
 from .surface import as_surface
 
 __all__ = ["cap_coplanarity", "cap_wall_orthogonality", "plane_distance", "cap_faces", "wall_faces"]
-
-
-def _cross(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    t = v[f]
-    return np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
 
 
 def _unit(x: np.ndarray, name: str) -> np.ndarray:
@@ -116,8 +111,8 @@ def cap_wall_orthogonality(vertices_world, faces, cap_id, wall_id=None, face_reg
     if form not in ("normal", "centroid"):
         raise InputError(f"form: expected 'normal' or 'centroid', got {form!r}")
     s = as_surface((vertices_world, faces, np.zeros(len(faces), np.int32) if face_region is None else face_region, cap_id, wall_id))
-    cr = _cross(s.vertices, s.faces)
-    area = 0.5 * np.linalg.norm(cr, axis=1)
+    cr = face_area_vectors(s.vertices, s.faces)  # (f, 3) unit normal x area
+    area = np.linalg.norm(cr, axis=1)
     cent = s.vertices[s.faces].mean(1)
     out = {}
     for key, cf in cap_faces(s).items():
@@ -129,7 +124,7 @@ def cap_wall_orthogonality(vertices_world, faces, cap_id, wall_id=None, face_reg
             a = area[wf]
             if not a.sum() > 0:
                 raise InputError(f"wall of cap {key}: degenerate (zero-area) faces")
-            nf = cr[wf] / np.maximum(2.0 * a, 1e-300)[:, None]
+            nf = cr[wf] / np.maximum(a, 1e-300)[:, None]
             out[key] = float((a * np.abs(nf @ n_cap)).sum() / a.sum())
         else:
             cc = (area[cf, None] * cent[cf]).sum(0) / area[cf].sum()

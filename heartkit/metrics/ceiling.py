@@ -18,10 +18,11 @@ import numpy as np
 from .._log import get_logger, progress
 from ..frames import Cube
 from ..io import read_nifti
+from ..io.layout import LABEL, TRUTH, phase_folders
 from ..space.fit import fit_handles
 from ..space.targets import surface_targets
-from .evaluate import evaluate_case
-from .motion import ejection_fraction, mesh_volumes_ml, phase_folders, truth_volumes_ml
+from .case import evaluate_case
+from .motion import ejection_fraction, mesh_volumes_ml, truth_volumes_ml
 
 log = get_logger(__name__)
 
@@ -48,9 +49,9 @@ def fit_truth(space, case, counts, rounds: int = 10, size: int = 64, smooth: flo
         :class:`~heartkit.space.fit.FitResult`, and the case's label map with its affine.
     """
     case = Path(case)
-    lab, aff = read_nifti(case / "label.nii.gz")
+    lab, aff = read_nifti(case / LABEL)
     cube = Cube.for_image(lab.shape, aff, size)
-    res = fit_handles(space, surface_targets(case / "truth.vtp", cube), counts=counts, rounds=rounds, smooth=smooth)
+    res = fit_handles(space, surface_targets(case / TRUTH, cube), counts=counts, rounds=rounds, smooth=smooth)
     mesh = space.template.moved(res.vertices, cube).to_polydata(frame="world")
     return mesh, res, lab, aff
 
@@ -75,7 +76,7 @@ def space_ceiling(space, cases=(), series=(), schedules=((75,), (75, 600)), roun
         dice_wh, hd_wh, resid, per = [], [], [], {}
         for c in progress(list(cases), desc=f"ceiling {key}"):
             mesh, res, lab, aff = fit_truth(space, c, sched, rounds)
-            m = evaluate_case(mesh, lab, aff, truth_mesh=Path(c) / "truth.vtp", metrics=["dice", "hd"])
+            m = evaluate_case(mesh, lab, aff, truth_mesh=Path(c) / TRUTH, metrics=["dice", "hd"])
             dice_wh.append(m["dice"]["WH"])
             hd_wh.append(m["hd"]["WH"])
             resid.append(res.residual * Cube.for_image(lab.shape, aff, 64).extent / 2.0)
@@ -84,7 +85,7 @@ def space_ceiling(space, cases=(), series=(), schedules=((75,), (75, 600)), roun
         rel, ef = [], []
         for s in series:
             lv = []
-            for ph in phase_folders(s):
+            for ph in phase_folders(s, LABEL):
                 mesh, _, _, _ = fit_truth(space, ph, sched, rounds)
                 lv.append(mesh_volumes_ml(mesh, ("LV",))["LV"])
             truth = truth_volumes_ml(s, structures=("LV",))[0]["LV"]

@@ -19,10 +19,13 @@ from __future__ import annotations
 
 import argparse
 
+from ..io.output import add_output_flags, refuse_existing
+from .case_files import Layout
+from .evaluate import evaluate_dirs, summary_table, write_results
+from .motion import evaluate_series_dirs
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from .evaluate import Layout
-
     d = Layout()
     parser.add_argument("--pred", required=True, help="folder of per-case prediction folders")
     parser.add_argument("--truth", required=True, help="folder of per-case truth folders (label map, truth.vtp)")
@@ -41,17 +44,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--motion-truth", default="labels", choices=["labels", "mesh"],
                         help="4D series: truth volumes from the phantom's label voxel counts (subject.json "
                              "volumes_ml_by_phase; default) or the truth.vtp enclosed volumes")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing results folder")
+    add_output_flags(parser)
 
 
 def run(args) -> int:
-    from ..errors import OutputExistsError
-    from .evaluate import Layout, evaluate_dirs, write_results, summary_table
-    from .motion import evaluate_series_dirs
-    from pathlib import Path
-
-    if Path(args.out).exists() and not args.overwrite:
-        raise OutputExistsError(f"{args.out}: already exists (pass --overwrite to replace it)")
+    refuse_existing(args.out, args.overwrite)
     layout = Layout(args.pred_mesh, args.pred_mesh_s, args.truth_labels, args.truth_mesh)
     rows = evaluate_dirs(args.pred, args.truth, blocks=args.blocks, kinds=args.kinds, layout=layout,
                          priority=args.priority, cwo_form=args.cwo_form)

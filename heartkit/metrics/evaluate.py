@@ -1,21 +1,8 @@
 """Evaluate predicted meshes against ground truth: one case, a folder of cases, a paper-style table.
 
-A case's numbers (:func:`evaluate_case`), all from world-mm meshes:
-
-==========================  =====================================================
-``dice``                    predicted mesh rasterised on the truth label grid
-                            (:func:`~heartkit.metrics.voxelize.mesh_to_labels`),
-                            Dice per structure + ``WH``, in [0, 1]
-``hd``, ``assd``            point-to-surface distances (mm) to the truth surface
-                            per structure; ``WH`` compares the whole meshes
-``self_intersection_pct``   % self-intersecting faces per structure + ``WH``
-``intersect_other_pct``     % faces crossing another structure + ``WH``
-``cap_coplanarity``         mm per cap (``"LA-1"`` ...)
-``cap_wall_orthogonality``  per cap, 0 = perfect (normal form, see :mod:`.caps`)
-==========================  =====================================================
-
-The truth surface is ``truth.vtp`` when given, else marching cubes of the truth
-labels (:func:`~heartkit.metrics.surface.surface_from_labels`).
+A case's numbers (:func:`~heartkit.metrics.case.evaluate_case`, re-exported here): every Dice,
+distance, intersection and cap metric of one world-mm mesh in one :class:`~heartkit.metrics.case.CaseMetrics`
+(the table of metrics is in :mod:`heartkit.metrics.case`).
 
 Folders (:func:`evaluate_dirs`): the file names are a :class:`Layout`. Truth
 cases are the folders under ``truth_dir`` that hold ``layout.truth_labels``
@@ -34,150 +21,30 @@ Volumes over the cardiac cycle and ejection fractions of 4D series are in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .._log import get_logger, progress
 from ..errors import InputError, MissingFileError
+from ..io import atomic_dir, atomic_write_bytes, atomic_write_json, json_safe
+from ..io.layout import find_truth_cases, is_series, series_pred_dir
+from ..io.nifti import read_nifti
 from ..labels import STRUCTURES, normalize_labels
-from .caps import cap_coplanarity, cap_wall_orthogonality
-from .dice import dice
-from .distance import structure_distances, surface_distances
-from .intersection import intersect_other_pct, self_intersection_pct
-from .surface import as_surface, read_surface, structure_names, surface_from_labels
-from .voxelize import ORIGINAL_PRIORITY, mesh_to_labels
+from .case import METRICS, CaseMetrics, evaluate_case, mesh_labels
+from .case_files import Layout
+from .motion import write_motion
+from .surface import read_surface, surface_from_labels
 
 log = get_logger(__name__)
 
-__all__ = ["Layout", "METRICS", "evaluate_case", "evaluate_dirs", "find_cases", "flatten", "summary_table", "summary_dict",
-           "write_results"]
+__all__ = ["Layout", "METRICS", "CaseMetrics", "evaluate_case", "mesh_labels", "evaluate_dirs", "flatten",
+           "summary_table", "summary_dict", "write_results"]
 
-#: metric key -> (table row title, scale applied in tables, decimals); the order of the tables
-METRICS: dict[str, tuple[str, float, int]] = {
-    "dice": ("Dice (%)", 100.0, 2),
-    "hd": ("Hausdorff distance (mm)", 1.0, 2),
-    "assd": ("ASSD (mm)", 1.0, 2),
-    "self_intersection_pct": ("Self-intersecting faces (%)", 1.0, 3),
-    "intersect_other_pct": ("Faces crossing another structure (%)", 1.0, 3),
-    "cap_coplanarity": ("Cap coplanarity (mm)", 1.0, 3),
-    "cap_wall_orthogonality": ("Cap-wall orthogonality", 1.0, 3),
-}
 _CAP_METRICS = ("cap_coplanarity", "cap_wall_orthogonality")
 
 
-@dataclass(frozen=True)
-class Layout:
-    """File names inside a case folder (``{block}`` is replaced by the block number).
-
-    Attributes:
-        pred_mesh: the V mesh (``W P``) of a block, written by ``heartkit predict``.
-        pred_mesh_s: the S mesh (every vertex predicted) of a block.
-        truth_labels: the ground-truth label map (NIfTI, 0..7 or MMWHS raw values).
-        truth_mesh: the ground-truth surface (world mm, ``RegionId``); optional.
-    """
-
-    pred_mesh: str = "mesh_block{block}.vtp"
-    pred_mesh_s: str = "mesh_S_block{block}.vtp"
-    truth_labels: str = "label.nii.gz"
-    truth_mesh: str = "truth.vtp"
-
-    def pred_file(self, kind: str, block: int) -> str:
-        if kind not in ("V", "S"):
-            raise InputError(f"kinds: expected 'V' or 'S', got {kind!r}")
-        return (self.pred_mesh if kind == "V" else self.pred_mesh_s).format(block=int(block))
-
-    def pred_blocks(self, folder, kind: str) -> list[int]:
-        """The block numbers of the ``kind`` meshes a prediction folder holds, ascending."""
-        import re
-
-        tmpl = self.pred_mesh if kind == "V" else self.pred_mesh_s
-        rx = re.compile("^" + re.escape(tmpl).replace(re.escape("{block}"), r"(\d+)") + "$")
-        folder = Path(folder)
-        if not folder.is_dir():
-            return []
-        return sorted(int(m.group(1)) for m in (rx.match(p.name) for p in folder.iterdir()) if m)
-
-    def resolve_block(self, folder, kind: str, block: int) -> int:
-        """A block number of the file names: ``block >= 1`` as is, ``block < 0`` counts from the last one
-        written (``-1``: the last: the fitted mesh when ``heartkit predict`` fitted, else the network's last)."""
-        if isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block == 0:
-            raise InputError(f"block: expected a block number >= 1 or a negative index (-1 = last), got {block!r}")
-        if block > 0:
-            return int(block)
-        have = self.pred_blocks(folder, kind)
-        if not have:
-            raise MissingFileError(f"{folder}: holds no predicted {kind} mesh "
-                                   f"({(self.pred_mesh if kind == 'V' else self.pred_mesh_s).format(block='<b>')})")
-        if -block > len(have):
-            raise InputError(f"block: {block} but {folder} holds only blocks {have}")
-        return have[block]
-
-
-def _priority(priority):
-    return ORIGINAL_PRIORITY if isinstance(priority, str) and priority == "original" else priority
-
-
-def evaluate_case(pred_mesh, truth_labels, truth_affine, truth_mesh=None, structures=None,
-                  priority="volume", metrics=None, cwo_form: str = "normal") -> dict[str, dict[str, float]]:
-    """All metrics of one predicted mesh.
-
-    Args:
-        pred_mesh: predicted surface in **world mm** (a
-            :class:`~heartkit.metrics.surface.Surface`, ``pyvista.PolyData`` with
-            cell ``RegionId`` / ``Face_ID`` / ``Side_ID``, a path, or a tuple).
-        truth_labels: ``[I, J, K]`` integer label map (voxel frame; 0..7 or MMWHS raw).
-        truth_affine: ``(4, 4)`` its voxel -> world mm affine.
-        truth_mesh: ground-truth surface in world mm with ``RegionId`` (default:
-            marching cubes of ``truth_labels``).
-        structures: ``{label: name}``, labels or names (default all seven).
-        priority: overlap rule of the rasterisation: ``"volume"``, ``"original"``
-            (:data:`~heartkit.metrics.voxelize.ORIGINAL_PRIORITY`) or a label list.
-        metrics: subset of :data:`METRICS` keys to compute (default all).
-        cwo_form: ``"normal"`` or ``"centroid"`` (see :mod:`heartkit.metrics.caps`).
-    Returns:
-        ``{metric: {structure name, "WH" or cap key: value}}``.
-    """
-    want = list(METRICS) if metrics is None else list(metrics)
-    unknown = [m for m in want if m not in METRICS]
-    if unknown:
-        raise InputError(f"metrics: unknown {unknown} (known: {list(METRICS)})")
-    pred = as_surface(pred_mesh, "pred_mesh")
-    names = structure_names(structures)
-    out: dict[str, dict[str, float]] = {}
-    if "dice" in want:
-        lab = normalize_labels(truth_labels, "truth_labels")
-        if lab.ndim != 3:
-            raise InputError(f"truth_labels: expected a 3D label map, got shape {lab.shape}")
-        pl = mesh_to_labels(pred.vertices, pred.faces, pred.face_region, lab.shape, truth_affine,
-                            structures=[s for s in names if s in pred.structures], priority=_priority(priority))
-        out["dice"] = dice(pl, lab, names)
-    if "hd" in want or "assd" in want:
-        if truth_mesh is None:
-            truth = surface_from_labels(normalize_labels(truth_labels, "truth_labels"), truth_affine, list(names))
-        else:
-            truth = as_surface(truth_mesh, "truth_mesh")
-        d = structure_distances(pred, truth, names)
-        keep = np.isin(pred.face_region, list(names))
-        tkeep = np.isin(truth.face_region, list(names))
-        wh = surface_distances(pred.vertices, pred.faces[keep], truth.vertices, truth.faces[tkeep]) if keep.any() and tkeep.any() else {"hd": math.nan, "assd": math.nan}
-        for m in ("hd", "assd"):
-            if m in want:
-                out[m] = {**d[m], "WH": wh[m]}
-    if "self_intersection_pct" in want:
-        out["self_intersection_pct"] = self_intersection_pct(pred.vertices, pred.faces, pred.face_region, names)
-    if "intersect_other_pct" in want:
-        out["intersect_other_pct"] = intersect_other_pct(pred.vertices, pred.faces, pred.face_region, names)
-    if "cap_coplanarity" in want:
-        out["cap_coplanarity"] = cap_coplanarity(pred.vertices, pred.faces, pred.cap_id, pred.face_region)
-    if "cap_wall_orthogonality" in want:
-        out["cap_wall_orthogonality"] = cap_wall_orthogonality(pred.vertices, pred.faces, pred.cap_id, pred.wall_id,
-                                                               pred.face_region, form=cwo_form)
-    return out
-
-
-def flatten(result: dict[str, dict[str, float]], **ids) -> dict:
+def flatten(result: CaseMetrics | dict[str, dict[str, float]], **ids) -> dict:
     """One CSV row: ``ids`` first, then ``"<metric>.<key>": value`` in :data:`METRICS` order."""
     row = dict(ids)
     for m in METRICS:
@@ -186,18 +53,7 @@ def flatten(result: dict[str, dict[str, float]], **ids) -> dict:
     return row
 
 
-def find_cases(truth_dir, layout: Layout | None = None) -> list[str]:
-    """Case ids (folder paths relative to ``truth_dir``, POSIX) of every folder holding ``layout.truth_labels``."""
-    layout = layout or Layout()
-    root = Path(truth_dir)
-    if not root.is_dir():
-        raise MissingFileError(f"{root}: no such truth folder")
-    return sorted(p.parent.relative_to(root).as_posix() for p in root.rglob(layout.truth_labels))
-
-
 def _load_truth(folder: Path, layout: Layout):
-    from ..io.nifti import read_nifti
-
     labels, affine = read_nifti(folder / layout.truth_labels)
     labels = normalize_labels(labels, str(folder / layout.truth_labels))
     mesh_path = folder / layout.truth_mesh
@@ -231,15 +87,13 @@ def evaluate_dirs(pred_dir, truth_dir, blocks=(3,), kinds=("S", "V"), layout: La
     pred_root = Path(pred_dir)
     if not pred_root.is_dir():
         raise MissingFileError(f"{pred_root}: no such prediction folder")
-    cases = find_cases(truth_dir, layout)
+    cases = find_truth_cases(truth_dir, layout.truth_labels)
     if not cases:
         raise MissingFileError(f"{truth_dir}: no case folders holding {layout.truth_labels}")
     have = [c for c in cases if (pred_root / c).is_dir()]
     if not have:
-        from .motion import is_series, series_pred_dir
-
         alt = series_pred_dir(pred_root, truth_dir, ".")
-        if is_series(truth_dir, layout) and any((alt / c).is_dir() for c in cases):
+        if is_series(truth_dir, layout.truth_labels) and any((alt / c).is_dir() for c in cases):
             pred_root = alt  # one series: `heartkit predict SERIES --out PRED` wrote PRED/<series name>/phase_XX
             have = [c for c in cases if (pred_root / c).is_dir()]
     if not have:
@@ -358,8 +212,6 @@ def write_results(rows, out_dir, overwrite: bool = False, motion=None) -> Path:
     import csv
     import io as _io
 
-    from ..io import atomic_dir, atomic_write_bytes, atomic_write_json, json_safe
-
     rows = list(rows)
     md = summary_table(rows)
     cols: list[str] = []
@@ -374,16 +226,5 @@ def write_results(rows, out_dir, overwrite: bool = False, motion=None) -> Path:
         atomic_write_bytes(tmp / "summary.md", md.encode())
         atomic_write_json(tmp / "summary.json", json_safe(summary_dict(rows)))
         if motion:
-            from .motion import write_motion
-
             write_motion(motion, tmp)
     return Path(out_dir)
-
-
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {k: _jsonable(v) for k, v in o.items()}
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    return o
-

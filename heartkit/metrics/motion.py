@@ -9,7 +9,7 @@ Volumes (mL = 1000 mm^3, world mm, RAS):
 
 * **predicted**: enclosed volume of each structure's closed surface (faces of one
   ``RegionId``) of the predicted mesh, by the divergence theorem
-  (:func:`heartkit.metrics.volume.structure_volumes_ml`). Myo is the myocardial wall
+  (:func:`heartkit.geometry.structure_volumes`). Myo is the myocardial wall
   (its surface is the boundary of the wall, outer and inner sheets), not the LV
   with its wall.
 * **truth** (``truth="labels"``, the default): the volumes the phantom reports in the
@@ -39,13 +39,16 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError, MissingFileError
+from ..geometry import voxel_count_volumes, voxel_volume_mm3
+from ..io.layout import SUBJECT, find_series, phase_folders, phase_name, series_pred_dir
 from ..labels import LABELS
+from ..viz.report import LINE_COLORS, new_figure, save_figure
+from .case_files import Layout
 from .volume import structure_volumes_ml
 
 log = get_logger(__name__)
 
-__all__ = ["CHAMBERS", "EF_CHAMBERS", "is_series", "find_series", "phase_folders", "series_pred_dir",
-           "mesh_volumes_ml", "truth_volumes_ml", "ejection_fraction", "evaluate_series", "evaluate_series_dirs",
+__all__ = ["CHAMBERS", "EF_CHAMBERS", "mesh_volumes_ml", "truth_volumes_ml", "ejection_fraction", "evaluate_series", "evaluate_series_dirs",
            "summarize_series", "volume_rows", "plot_volume_curves", "write_motion"]
 
 #: structures whose volume curves are reported, in this order
@@ -53,65 +56,8 @@ CHAMBERS: tuple[str, ...] = ("LV", "RV", "LA", "RA", "Myo", "Ao", "PA")
 #: structures whose ejection fraction is reported
 EF_CHAMBERS: tuple[str, ...] = ("LV", "RV")
 
-_PHASE = re.compile(r"^phase_\d+$")
-
-
 def _layout(layout):
-    from .evaluate import Layout
-
     return layout or Layout()
-
-
-def phase_folders(series_dir, layout=None) -> list[Path]:
-    """The phase folders (``phase_<digits>``, sorted by name) of a series that hold the truth label file.
-
-    Args:
-        series_dir: a series folder.
-        layout: file names (:class:`~heartkit.metrics.evaluate.Layout`); ``None`` = the phantom's.
-    Returns:
-        the phase folders (may be empty when ``series_dir`` is not a series).
-    """
-    root = Path(series_dir)
-    if not root.is_dir():
-        return []
-    lab = _layout(layout).truth_labels
-    return sorted(p for p in root.iterdir() if p.is_dir() and _PHASE.match(p.name) and (p / lab).exists())
-
-
-def is_series(folder, layout=None) -> bool:
-    """True when ``folder`` holds at least one ``phase_XX/`` folder with a truth label file."""
-    return bool(phase_folders(folder, layout))
-
-
-def find_series(truth_dir, layout=None) -> list[str]:
-    """Series ids under ``truth_dir``: folder paths relative to it (POSIX), ``"."`` when it is one series itself.
-
-    Raises:
-        MissingFileError: ``truth_dir`` is not a folder.
-    """
-    root = Path(truth_dir)
-    if not root.is_dir():
-        raise MissingFileError(f"{root}: no such truth folder")
-    if is_series(root, layout):
-        return ["."]
-    lab = _layout(layout).truth_labels
-    parents = {p.parent.parent for p in root.rglob(lab) if _PHASE.match(p.parent.name)}
-    return sorted(p.relative_to(root).as_posix() for p in parents if p != root)
-
-
-def series_pred_dir(pred_dir, truth_dir, series_id: str) -> Path:
-    """The prediction folder of a truth series.
-
-    ``pred_dir/<series_id>``; for ``series_id == "."`` (the truth folder is the series),
-    ``pred_dir`` itself when it holds ``phase_XX/`` folders, else
-    ``pred_dir/<truth folder name>`` (what ``heartkit predict SERIES --out PRED`` writes).
-    """
-    pred = Path(pred_dir)
-    if series_id != ".":
-        return pred / series_id
-    if pred.is_dir() and any(p.is_dir() and _PHASE.match(p.name) for p in pred.iterdir()):
-        return pred
-    return pred / Path(truth_dir).resolve().name
 
 
 def mesh_volumes_ml(mesh, structures=CHAMBERS) -> dict[str, float]:
@@ -146,9 +92,8 @@ def _label_volumes(path: Path, structures) -> dict[str, float]:
 
     lab, aff = read_nifti(path)
     lab = normalize_labels(lab, str(path))
-    counts = np.bincount(lab.ravel(), minlength=8)
-    vox = abs(float(np.linalg.det(aff[:3, :3]))) / 1000.0
-    return {n: float(counts[LABELS[n]] * vox) for n in structures}
+    mm3 = voxel_count_volumes(lab, voxel_volume_mm3(aff))
+    return {n: float(mm3[LABELS[n]] / 1000.0) for n in structures}
 
 
 def truth_volumes_ml(truth_series_dir, phases=None, truth: str = "labels", layout=None,
@@ -157,9 +102,9 @@ def truth_volumes_ml(truth_series_dir, phases=None, truth: str = "labels", layou
 
     Args:
         truth_series_dir: the series folder.
-        phases: its phase folder names (default: :func:`phase_folders`).
+        phases: its phase folder names (default: :func:`heartkit.io.layout.phase_folders`).
         truth: ``"labels"`` (the phantom's voxel-count volumes) or ``"mesh"`` (``truth.vtp`` enclosed volumes).
-        layout: file names (:class:`~heartkit.metrics.evaluate.Layout`).
+        layout: file names (:class:`~heartkit.metrics.case_files.Layout`).
         structures: names to report.
     Returns:
         ``({name: [mL per phase]}, source)`` with ``source`` saying where the numbers came from.
@@ -168,7 +113,7 @@ def truth_volumes_ml(truth_series_dir, phases=None, truth: str = "labels", layou
     """
     layout = _layout(layout)
     root = Path(truth_series_dir)
-    names = [p.name for p in phase_folders(root, layout)] if phases is None else list(phases)
+    names = [p.name for p in phase_folders(root, layout.truth_labels)] if phases is None else list(phases)
     if not names:
         raise MissingFileError(f"{root}: no phase_XX folders holding {layout.truth_labels}")
     if truth == "mesh":
@@ -181,16 +126,16 @@ def truth_volumes_ml(truth_series_dir, phases=None, truth: str = "labels", layou
         source = f"{layout.truth_mesh} enclosed volume"
     elif truth == "labels":
         vols, source = None, None
-        sj = root / "subject.json"
+        sj = root / SUBJECT
         if sj.exists():
             meta = _read_json(sj)
             by = meta.get("volumes_ml_by_phase")
-            folders = meta.get("folders") or [f"phase_{t:02d}" for t in range(len(by or []))]
+            folders = meta.get("folders") or [phase_name(t) for t in range(len(by or []))]
             if by and all(n in folders for n in names):
                 vols = [{s: float(by[folders.index(n)].get(s, math.nan)) for s in structures} for n in names]
                 source = "subject.json volumes_ml_by_phase (label voxel counts x voxel volume, uncropped)"
-        if vols is None and all((root / n / "subject.json").exists() for n in names):
-            metas = [_read_json(root / n / "subject.json") for n in names]
+        if vols is None and all((root / n / SUBJECT).exists() for n in names):
+            metas = [_read_json(root / n / SUBJECT) for n in names]
             if all(isinstance(m.get("volumes_ml"), dict) for m in metas):
                 vols = [{s: float(m["volumes_ml"].get(s, math.nan)) for s in structures} for m in metas]
                 source = "phase subject.json volumes_ml (label voxel counts x voxel volume, uncropped)"
@@ -236,7 +181,7 @@ def evaluate_series(pred_series_dir, truth_series_dir, block: int = -1, kind: st
         truth_series_dir: the truth series folder (``phase_XX/label.nii.gz``, ``subject.json``).
         block: block number of the file names (1, 2, 3 ...), or negative: -1 = the last one written.
         kind: ``"S"`` (every vertex predicted) or ``"V"`` (``W P``).
-        layout: file names (:class:`~heartkit.metrics.evaluate.Layout`).
+        layout: file names (:class:`~heartkit.metrics.case_files.Layout`).
         truth: ``"labels"`` (default, the phantom's ``volumes_ml_by_phase``) or ``"mesh"`` (``truth.vtp``).
     Returns:
         ``{"phases": [T names], "phase_values": [T] cycle fractions or None, "mesh": kind, "block": b,
@@ -255,7 +200,7 @@ def evaluate_series(pred_series_dir, truth_series_dir, block: int = -1, kind: st
     pred_root, truth_root = Path(pred_series_dir), Path(truth_series_dir)
     if kind not in ("S", "V"):
         raise InputError(f"kind: expected 'S' or 'V', got {kind!r}")
-    phases = [p.name for p in phase_folders(truth_root, layout)]
+    phases = [p.name for p in phase_folders(truth_root, layout.truth_labels)]
     if not phases:
         raise MissingFileError(f"{truth_root}: not a series (no phase_XX folders holding {layout.truth_labels})")
     if not pred_root.is_dir():
@@ -282,7 +227,7 @@ def evaluate_series(pred_series_dir, truth_series_dir, block: int = -1, kind: st
         per_phase.append({"phase": ph, "index": t, "pred": {s: pred[s][t] for s in CHAMBERS},
                           "truth": {s: tv[s][t] for s in CHAMBERS}, "lv_rel_error": _rel(pred["LV"][t], tv["LV"][t])})
     values = None
-    sj = truth_root / "subject.json"
+    sj = truth_root / SUBJECT
     if sj.exists():
         meta = _read_json(sj)
         pv_, fo = meta.get("phase_values"), meta.get("folders")
@@ -298,8 +243,8 @@ def evaluate_series_dirs(pred_dir, truth_dir, blocks=(-1,), kinds=("S",), layout
                          require: bool = True) -> list[dict]:
     """:func:`evaluate_series` for every truth series under ``truth_dir`` and each (kind, block).
 
-    Series are found by :func:`find_series`; a series' prediction folder is
-    :func:`series_pred_dir`. Series without a prediction folder are skipped (logged).
+    Series are found by :func:`heartkit.io.layout.find_series`; a series' prediction folder is
+    :func:`heartkit.io.layout.series_pred_dir`. Series without a prediction folder are skipped (logged).
 
     Args:
         pred_dir, truth_dir: the prediction and truth folders (as ``heartkit evaluate --pred/--truth``).
@@ -311,7 +256,7 @@ def evaluate_series_dirs(pred_dir, truth_dir, blocks=(-1,), kinds=("S",), layout
     Raises:
         MissingFileError: (``require``) no series under ``truth_dir``, or none has a prediction folder.
     """
-    ids = find_series(truth_dir, layout)
+    ids = find_series(truth_dir, _layout(layout).truth_labels)
     if not ids and not require:
         return []
     if not ids:
@@ -376,10 +321,6 @@ def volume_rows(result: dict) -> list[dict]:
     return rows
 
 
-_COLORS = {"LV": "tab:red", "RV": "tab:blue", "LA": "tab:orange", "RA": "tab:cyan", "Myo": "tab:brown",
-           "Ao": "tab:purple", "PA": "tab:green"}
-
-
 def plot_volume_curves(result: dict, path, title: str | None = None) -> Path:
     """Volume curves of one series result: predicted solid, truth dashed, one colour per structure.
 
@@ -389,20 +330,16 @@ def plot_volume_curves(result: dict, path, title: str | None = None) -> Path:
     Returns:
         ``path``.
     """
-    from matplotlib.figure import Figure
-
-    from ..io.atomic import atomic_path
-
     phases = result["phases"]
     x = result.get("phase_values") or list(range(len(phases)))
     xlabel = "phase (fraction of the cycle)" if result.get("phase_values") else "phase index"
-    fig = Figure(figsize=(10.0, 4.0), dpi=100)
+    fig = new_figure((10.0, 4.0), layout=None)
     groups = (("chambers", CHAMBERS[:4]), ("myocardium and great vessels", CHAMBERS[4:]))
     for i, (gname, names) in enumerate(groups):
         ax = fig.add_subplot(1, 2, i + 1)
         for s in names:
             p, t = result["volumes_ml"]["pred"][s], result["volumes_ml"]["truth"][s]
-            c = _COLORS[s]
+            c = LINE_COLORS[s]
             if np.any(np.isfinite(p)):
                 ax.plot(x, p, "-o", color=c, ms=3, label=s)
             if np.any(np.isfinite(t)):
@@ -420,10 +357,7 @@ def plot_volume_curves(result: dict, path, title: str | None = None) -> Path:
                     if np.isfinite(ef[s]["pred"]) and np.isfinite(ef[s]["truth"]))
     fig.suptitle(f"{head}: {efs} (predicted vs truth)" if efs else head, fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-    return path
+    return save_figure(fig, path)
 
 
 def _slug(name: str) -> str:

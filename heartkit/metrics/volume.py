@@ -1,19 +1,14 @@
-"""Enclosed volume of closed triangle surfaces (divergence theorem)."""
+"""Per-structure enclosed volumes in mL: the millilitre view of :func:`heartkit.geometry.structure_volumes`.
+
+The volume itself is computed once, in :mod:`heartkit.geometry.measures`; this module only states the
+unit (1 mL = 1000 mm^3) the metrics, the predictor and notebook 07 report.
+"""
 
 from __future__ import annotations
 
-import numpy as np
+from ..geometry import structure_volumes
 
-from ..geometry import signed_volume
-
-
-def mesh_volume(vertices, faces) -> float:
-    """Signed volume enclosed by a closed, outward-oriented triangle surface (:func:`heartkit.geometry.signed_volume`).
-
-    Args:
-        vertices: ``(n, 3)`` float, any frame (mm^3 for world-mm vertices). faces: ``(f, 3)`` int.
-    """
-    return signed_volume(vertices, faces)
+__all__ = ["structure_volumes_ml"]
 
 
 def structure_volumes_ml(vertices_world, faces, face_region) -> dict[int, float]:
@@ -21,11 +16,9 @@ def structure_volumes_ml(vertices_world, faces, face_region) -> dict[int, float]
 
     Args:
         vertices_world: ``(n, 3)`` float world mm.
-        faces: ``(f, 3)`` int.
+        faces: ``(f, 3)`` int; each structure's faces a closed, outward surface.
         face_region: ``(f,)`` int structure label of each face.
     Returns:
-        ``{label: volume_mL}`` (1 mL = 1000 mm^3).
+        ``{label: volume_mL}`` (:func:`heartkit.geometry.structure_volumes` / 1000).
     """
-    F = np.asarray(faces)
-    R = np.asarray(face_region)
-    return {int(r): mesh_volume(vertices_world, F[R == r]) / 1000.0 for r in np.unique(R)}
+    return {r: v / 1000.0 for r, v in structure_volumes(vertices_world, faces, face_region).items()}

@@ -1,10 +1,11 @@
 """Meshes to label maps on an image grid, by generalised winding numbers.
 
 A voxel belongs to a structure when its centre has winding number
-``|w| > 0.5`` with respect to that structure's closed surface (libigl's
-``fast_winding_number``). Winding numbers stay right for slightly open,
-self-intersecting or inverted meshes, where ray casting and stencils fail.
-Only the voxels inside each structure's bounding box are evaluated.
+``|w| > 0.5`` with respect to that structure's closed surface (the kit's one
+voxeliser, :func:`heartkit.geometry.inside_mask`: libigl's ``fast_winding_number``).
+Winding numbers stay right for slightly open, self-intersecting or inverted
+meshes, where ray casting and stencils fail. Only the voxels inside each
+structure's bounding box are evaluated.
 
 Overlaps (a voxel inside two structures' surfaces) are resolved by a
 priority: by default the **smaller** structure (fewer inside voxels) wins, so
@@ -20,48 +21,16 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import InputError
-from ..frames import check_affine, voxel_to_world, world_to_voxel
-from ..geometry import check_mesh
+from ..frames import check_affine
+from ..geometry import check_mesh, inside_mask
 from .surface import face_labels
 
 log = get_logger(__name__)
 
-__all__ = ["mesh_to_labels", "inside_mask", "ORIGINAL_PRIORITY"]
+__all__ = ["mesh_to_labels", "ORIGINAL_PRIORITY"]
 
 #: The original code's effective priority, highest first: Ao, RV, RA, LV, LA, Myo, PA.
 ORIGINAL_PRIORITY = (6, 5, 4, 3, 2, 1, 7)
-
-
-def inside_mask(vertices_world, faces, shape, affine, threshold: float = 0.5):
-    """Voxels of a grid whose centres lie inside one closed surface.
-
-    Args:
-        vertices_world: ``(n, 3)`` float, world mm.
-        faces: ``(f, 3)`` int.
-        shape: ``(I, J, K)`` of the image grid.
-        affine: ``(4, 4)`` voxel -> world mm of that grid.
-        threshold: ``|winding number|`` above which a centre is inside.
-    Returns:
-        ``(box, mask)``: ``box`` a tuple of 3 slices into the grid (the surface's
-        bounding box, clipped to the grid), ``mask`` a bool array of the box's
-        shape; ``(None, None)`` when the surface misses the grid.
-    """
-    import igl
-
-    v, f = check_mesh(vertices_world, faces, "vertices_world")
-    if len(f) == 0:
-        return None, None
-    shape = tuple(int(s) for s in shape)
-    ijk = world_to_voxel(v[np.unique(f)], affine)
-    lo = np.maximum(np.floor(ijk.min(0)).astype(int), 0)
-    hi = np.minimum(np.ceil(ijk.max(0)).astype(int) + 1, shape)
-    if np.any(hi <= lo):
-        return None, None
-    axes = [np.arange(a, b, dtype=np.float64) for a, b in zip(lo, hi)]
-    centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-    w = igl.fast_winding_number(v, f, voxel_to_world(centres, affine))
-    box = tuple(slice(a, b) for a, b in zip(lo, hi))
-    return box, (np.abs(w) > threshold).reshape(hi - lo)
 
 
 def mesh_to_labels(vertices_world, faces, region, shape, affine, structures=None,

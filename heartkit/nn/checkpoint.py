@@ -6,7 +6,8 @@ from pathlib import Path
 
 import torch
 
-from ..errors import FileFormatError, MissingFileError
+from ..errors import FileFormatError
+from ..io.reading import read_with
 from ..io.atomic import atomic_path
 from .model import HeartDeformNet
 
@@ -29,13 +30,7 @@ def read_torch_file(path, what: str = "checkpoint"):
     Raises:
         MissingFileError (no such file), FileFormatError (not readable by ``torch.load``).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise MissingFileError(f"{path}: no such {what}")
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:
-        raise FileFormatError(f"{path}: not a readable {what} ({type(e).__name__}: {e})") from None
+    return read_with(path, lambda p: torch.load(p, map_location="cpu", weights_only=True), what)
 
 
 def read_checkpoint(path) -> dict:
@@ -44,13 +39,9 @@ def read_checkpoint(path) -> dict:
     Raises:
         MissingFileError: no such file. FileFormatError: truncated, corrupt or not a checkpoint.
     """
-    path = Path(path)
-    if not path.exists():
-        raise MissingFileError(f"{path}: no such checkpoint")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # truncated zip, garbage, pickled objects refused by weights_only ...
-        raise FileFormatError(f"{path}: not a readable checkpoint, it may be truncated or corrupt ({type(e).__name__}: {e})") from None
+    # truncated zip, garbage, pickled objects refused by weights_only: all "not readable"
+    payload = read_with(path, lambda p: torch.load(p, map_location="cpu", weights_only=True), "checkpoint",
+                        ", it may be truncated or corrupt")
     if not isinstance(payload, dict) or "state_dict" not in payload:
         raise FileFormatError(f"{path}: not a heartkit checkpoint (no state_dict)")
     return payload

@@ -16,10 +16,10 @@ levels (3,4)/(2,3)/(0,1,2), displacement scale 0.1) is the same in both.
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, fields
 
 from ..errors import InputError
+from ..io.jsonable import config_from_dict, json_safe
 
 __all__ = ["ModelConfig"]
 
@@ -134,15 +134,9 @@ class ModelConfig:
 
     def to_dict(self) -> dict:
         """Plain JSON-able dict (tuples become lists)."""
-        return json.loads(json.dumps(asdict(self)))
+        return json_safe(asdict(self), finite=False)
 
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
         """Inverse of :meth:`to_dict`; unknown keys raise :class:`~heartkit.errors.InputError`."""
-        if not isinstance(d, dict):
-            raise InputError(f"config: expected a dict, got {type(d).__name__}")
-        known = {f.name for f in fields(cls)}
-        extra = sorted(set(d) - known)
-        if extra:
-            raise InputError(f"config: unknown model-config keys {extra}")
-        return cls(**d)
+        return config_from_dict(cls, d, "config")

@@ -12,29 +12,10 @@ import scipy.sparse as sp
 import torch
 
 from ..errors import InputError
+from ..geometry import mesh_edges  # the one edge list; re-exported: callers and tests use nn.graph.mesh_edges
 
 __all__ = ["mesh_edges", "lattice_edges", "normalized_laplacian", "scaled_laplacian", "scaled_laplacian_from_edges",
            "apply_sparse", "csr"]
-
-
-def mesh_edges(faces, n_vertices: int) -> np.ndarray:
-    """Unique undirected edges of a triangle mesh.
-
-    Args:
-        faces: ``(f, 3)`` int vertex ids.
-        n_vertices: ``n``.
-    Returns:
-        ``(e, 2)`` int64, each edge once with ``a < b``, sorted.
-    """
-    F = np.asarray(faces, dtype=np.int64)
-    if F.ndim != 2 or F.shape[1] != 3:
-        raise InputError(f"faces: expected (f, 3) triangles, got shape {F.shape}")
-    if F.size and (F.min() < 0 or F.max() >= n_vertices):
-        raise InputError(f"faces: vertex ids must be in [0, {n_vertices}), got [{F.min()}, {F.max()}]")
-    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    e = np.sort(e, axis=1)
-    e = e[e[:, 0] != e[:, 1]]
-    return np.unique(e, axis=0)
 
 
 def lattice_edges(shape) -> np.ndarray:

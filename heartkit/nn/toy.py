@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import farthest_points
+from ..geometry import face_area_vectors, farthest_points
 
 __all__ = ["icosphere", "capped_cylinder", "toy_template", "toy_space"]
 
@@ -75,7 +75,7 @@ def capped_cylinder(n_around: int = 16, n_rings: int = 8, radius: float = 1.0, h
     V, F = np.array(V), np.array(F, dtype=np.int64)
     # orient outward (the side winding above is checked numerically, flipped if needed)
     c = V[F].mean(1)
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n = face_area_vectors(V, F)
     side = np.array(cap) == 0
     radial = c.copy()
     radial[:, 0] = 0

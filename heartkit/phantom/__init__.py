@@ -4,10 +4,11 @@ heartkit trains and teaches on hearts it makes itself. A subject is drawn from
 a seed: chamber volumes, wall thickness, long-axis orientation and vessel
 paths within the physiological ranges of docs/population.md
 (:mod:`.params`), seven labelled structures composed from signed-distance
-primitives (:mod:`.shapes`, :mod:`.anatomy`, :mod:`.compose`), a cardiac phase
+primitives (:mod:`.shapes`, :mod:`.anatomy` with the LV of :mod:`.lv` and the chamber-volume
+solve of :mod:`.calibrate`, :mod:`.compose`), a cardiac phase
 (:mod:`.motion`), a global pose and a smooth elastic warp (:mod:`.warp`), a CT-
 or MR-like image (:mod:`.torso`, :mod:`.image`), optional crops (:mod:`.crop`)
-and ground-truth surfaces (:func:`heartkit.geometry.label_surfaces`). :mod:`.cohort` writes folders of
+and ground-truth surfaces (:func:`heartkit.geometry.voxels.label_surfaces`). :mod:`.cohort` writes folders of
 them and :mod:`.cli` is ``heartkit phantom``.
 
 Main entry points::

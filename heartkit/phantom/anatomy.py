@@ -43,10 +43,12 @@ from typing import Callable
 import numpy as np
 
 from . import motion
-from .shapes import FAR, Box, bezier, catmull_rom, cylinder, ellipsoid, frame, halfspace, smin, tube
+from .calibrate import solve_scales
+from .compose import GAP, restrict
+from .lv import LV, LVFrame, lv_frame
+from .shapes import (Box, bezier, catmull_rom, cylinder, ellipsoid, ellipsoid_box, halfspace, ray_ellipsoid, rotate_about,
+                     smin, tube, union_box, unit)
 
-#: canonical position of the LV base centre: puts the whole heart (with vessel stubs) near the origin
-BASE_CENTER = np.array([1.0, -2.0, -10.0])
 #: blend width (mm) of the smooth unions that join vessels to chambers
 BLEND = 4.0
 
@@ -81,94 +83,6 @@ class Heart:
     info: dict = field(default_factory=dict)
 
 
-def _rot_about(v, axis, deg):
-    """Rotate vector ``v`` about unit ``axis`` by ``deg`` degrees (Rodrigues)."""
-    a = np.asarray(axis, float)
-    a = a / np.linalg.norm(a)
-    t = math.radians(deg)
-    v = np.asarray(v, float)
-    return v * math.cos(t) + np.cross(a, v) * math.sin(t) + a * (a @ v) * (1 - math.cos(t))
-
-
-def _unit(v):
-    v = np.asarray(v, float)
-    return v / np.linalg.norm(v)
-
-
-def _ray_ellipsoid(center, axes, radii, d):
-    """Distance from ``center`` to the ellipsoid surface along unit ``d``."""
-    q = np.asarray(axes) @ d / np.asarray(radii)
-    return 1.0 / float(np.linalg.norm(q))
-
-
-HOLE_M, HOLE_A = 0.46, 0.34  # mitral / aortic orifice radius over the cavity short-axis radius
-T_APEX = 0.55  # apical wall thickness over the lateral wall thickness
-PLATE = 0.7  # basal plate thickness over the end-diastolic wall thickness
-MYO_RANGE = (114.0, 137.0)  # mL: the reference subject's wall thickness is adjusted to keep the myocardium in here
-MYO_DENSITY = 1.05  # g/mL: myocardial mass = density x volume
-
-
-def _opening_area(b: float, eps: float) -> float:
-    """Area (mm^2) of the basal opening: the convex hull of the two orifices (about 1.28 b^2)."""
-    return (math.pi * (HOLE_M**2 + HOLE_A**2) / 2.0 + 0.96 * (HOLE_M + HOLE_A)) * b * b * eps
-
-
-def _myo_volume(L, b, c, T, eps, plate) -> float:
-    """Myocardium volume (mm^3): half-ellipsoid shell + basal plate minus the opening, analytic."""
-    outer = 2.0 / 3.0 * math.pi * (L + T_APEX * T) * (b + T) * (c + T)
-    inner = 2.0 / 3.0 * math.pi * L * b * c
-    return outer - inner + (math.pi * (b + T) * (c + T) - _opening_area(b, eps)) * plate
-
-
-def _solve_wall(L, b, c, eps, plate, target) -> float:
-    lo, hi = 1.0, 40.0
-    for _ in range(50):
-        T = 0.5 * (lo + hi)
-        if _myo_volume(L, b, c, T, eps, plate) > target:
-            hi = T
-        else:
-            lo = T
-    return 0.5 * (lo + hi)
-
-
-def lv_geometry(A: dict, M: dict, phase: float, scale: float) -> dict:
-    """LV cavity and wall sizes at ``phase`` (canonical mm), from the drawn ED volumes, shape and EF.
-
-    End-diastole: the cavity (half-ellipsoid, length / radius = elongation) plus
-    the basal opening holds ``lv_volume``; the wall has the drawn thickness
-    ``lv_wall`` unless that puts the myocardium (shell + basal plate) outside
-    :data:`MYO_RANGE`, in which case the thickness is solved for the nearest bound; a
-    population subject (``lv_mass`` in ``A``, grams) gets the thickness that holds its mass. Over the cycle the
-    base stays put, the apex rises by ``wall_shortening`` of the length, the
-    short axes shrink to give the volume ratio ``1 - EF (1 - f)``, and the wall
-    thickens so the myocardial volume stays what it was at end-diastole.
-    """
-    e, eps = A["lv_elongation"], A["lv_ellipticity"]
-    V = A["lv_volume"] * 1000.0 / scale**3
-    if "lv_mass" in A:  # a population subject: the myocardium holds the drawn mass (1.05 g/mL)
-        lo_m = hi_m = A["lv_mass"] / MYO_DENSITY * 1000.0 / scale**3
-    else:  # the reference subject (templates): the drawn wall, kept inside MYO_RANGE
-        lo_m, hi_m = (v * 1000.0 / scale**3 for v in MYO_RANGE)
-    T0 = A["lv_wall"]
-    R = (3 * V / (2 * math.pi * e * eps)) ** (1 / 3)
-    for _ in range(4):  # cavity + opening = drawn volume; wall as drawn unless the myocardium leaves MYO_RANGE
-        plate = PLATE * T0
-        R = (3 * (V - _opening_area(R, eps) * (plate + 0.6)) / (2 * math.pi * e * eps)) ** (1 / 3)
-        T0 = A["lv_wall"]
-        Vm = _myo_volume(e * R, R, eps * R, T0, eps, PLATE * T0)
-        if not lo_m <= Vm <= hi_m:
-            T0 = _solve_wall(e * R, R, eps * R, eps, PLATE * T0, min(max(Vm, lo_m), hi_m))
-    plate = PLATE * T0
-    L0, b0, c0 = e * R, R, eps * R
-    lam = 1.0 - M["wall_shortening"] * (1.0 - motion.ed_fraction(phase, M["phase_es"]))
-    rho = motion.ventricle_ratio(phase, M["phase_es"], M["lv_ef"])
-    mu = math.sqrt(rho / lam)
-    L, b, c = L0 * lam, b0 * mu, c0 * mu
-    T = _solve_wall(L, b, c, eps, plate, _myo_volume(L0, b0, c0, T0, eps, plate))
-    return {"L": L, "b": b, "c": c, "T": T, "t_apex": T_APEX, "slab": plate,
-            "hole_m": HOLE_M, "hole_a": HOLE_A, "L0": L0, "b0": b0, "c0": c0, "T0": T0}
-
-
 def _repel(points, polyline, min_dist: float) -> np.ndarray:
     """Push each of ``points`` ``(n, 3)`` mm straight away from a ``polyline`` ``(m, 3)`` to at least ``min_dist`` mm.
 
@@ -192,120 +106,17 @@ def _repel(points, polyline, min_dist: float) -> np.ndarray:
     return p
 
 
-def _soft_volume(d: np.ndarray, h: float) -> float:
-    """Volume (mm^3) of ``d < 0`` on a grid of spacing ``h`` with linear partial volume."""
-    return float(np.clip(0.5 - d / h, 0.0, 1.0).sum() * h**3)
-
-
-def _ellipsoid_box(center, axes, radii, margin: float) -> Box:
-    """Axis-aligned box around an ellipsoid (rows of ``axes`` scaled by ``radii``)."""
-    half = np.sqrt(((np.asarray(axes) * np.asarray(radii)[:, None]) ** 2).sum(0))
-    return Box(np.asarray(center) - half - margin, np.asarray(center) + half + margin)
-
-
-def _union_box(*boxes: Box) -> Box:
-    return Box(np.min([b.lo for b in boxes], 0), np.max([b.hi for b in boxes], 0))
-
-
-@dataclass
-class _LVFrame:
-    """The LV's frame and base at one phase (canonical mm): every other structure is placed from it.
-
-    ``u`` base -> apex, ``v`` septal (LV -> RV), ``w = v x u``, ``up = -u``; ``B`` the base centre;
-    ``g`` :func:`lv_geometry`; the cavity ``(L, b, c)`` and outer ``(Lo, bo, co)`` semi-axes, plate
-    ``slab``; mitral / aortic orifice centres and radii at this phase and at end-diastole (``*_ed``:
-    vessels and atria are placed from the end-diastolic base, so they stay put over the cycle).
-    """
-
-    u: np.ndarray
-    v: np.ndarray
-    w: np.ndarray
-    up: np.ndarray
-    B: np.ndarray
-    axes: np.ndarray
-    g: dict
-    L: float
-    b: float
-    c: float
-    T: float
-    slab: float
-    Lo: float
-    bo: float
-    co: float
-    r_mi: float
-    r_ao: float
-    c_mi: np.ndarray
-    c_ao: np.ndarray
-    r_ao_ed: float
-    c_ao_ed: np.ndarray
-    c_mi_ed: np.ndarray
-    top: float
-    rv_c: np.ndarray
-
-
-def _lv_frame(A: dict, M: dict, phase: float, s: float) -> _LVFrame:
-    th, ps = math.radians(A["lv_azimuth"]), math.radians(A["lv_elevation"])
-    u = np.array([-math.sin(th) * math.cos(ps), math.cos(th) * math.cos(ps), -math.sin(ps)])  # base -> apex
-    v = frame(u, [1.0, 0.8, 0.0])[1]
-    v = _rot_about(v, u, A["lv_roll"])  # septal direction: LV -> RV (right, anterior)
-    w = np.cross(v, u)  # superior-ish, in the base plane
-    up = -u  # base-plane normal, towards the atria
-    B = BASE_CENTER.copy()
-    axes = np.stack([u, v, w])
-    g = lv_geometry(A, M, phase, s)
-    L, b, c, T, slab = g["L"], g["b"], g["c"], g["T"], g["slab"]
-    Lo, bo, co = L + g["t_apex"] * T, b + T, c + T
-    # orifices in the base plane (offsets and radii scale with the cavity)
-    ao_dir = _unit(math.cos(math.radians(30)) * v + math.sin(math.radians(30)) * w)
-    mi_dir = -_unit(math.cos(math.radians(20)) * v + math.sin(math.radians(20)) * w)
-    r_mi, r_ao = g["hole_m"] * b, g["hole_a"] * b
-    c_mi = B + mi_dir * (b - r_mi - 0.12 * b)
-    c_ao = B + ao_dir * (b - r_ao - 0.12 * b)
-    b_ed = g["b0"]
-    r_ao_ed = g["hole_a"] * b_ed
-    c_ao_ed = B + ao_dir * (b_ed - r_ao_ed - 0.12 * b_ed)
-    c_mi_ed = B + mi_dir * (b_ed - g["hole_m"] * b_ed - 0.12 * b_ed)
-    top = slab + 0.6  # channels poke just above the plate so LA / Ao meet them
-    rv_c = B + 0.45 * bo * v - 0.10 * Lo * u
-    return _LVFrame(u, v, w, up, B, axes, g, L, b, c, T, slab, Lo, bo, co, r_mi, r_ao, c_mi, c_ao, r_ao_ed, c_ao_ed,
-                    c_mi_ed, top, rv_c)
-
-
-class _LV:
-    """LV cavity (label 3) and myocardium (label 1): a half-ellipsoid cup with one basal opening."""
-
-    def __init__(self, fr: _LVFrame):
-        self.fr = fr
-        self.box = _ellipsoid_box(fr.B, fr.axes, (fr.Lo, fr.bo, fr.co), 2.0)
-
-    def sdf_lv(self, P):
-        fr = self.fr
-        hgt = halfspace(P, fr.B, fr.up)  # height above the base plane
-        d = np.maximum(ellipsoid(P, fr.B, fr.axes, (fr.L, fr.b, fr.c)), hgt)
-        # the basal opening: both orifices and the fibrous bridge between them, one prism
-        # through the plate (so the myocardium is a cup, genus 0, as in real label maps)
-        d2 = tube(P - fr.up.astype(np.float32)[:, None] * hgt, [fr.c_mi, fr.c_ao], [fr.r_mi, fr.r_ao])
-        return np.minimum(d, np.maximum(d2, np.abs(hgt - (fr.top - 0.5) / 2) - (fr.top + 0.5) / 2))
-
-    def sdf_outer(self, P):
-        fr = self.fr
-        return np.maximum(ellipsoid(P, fr.B, fr.axes, (fr.Lo, fr.bo, fr.co)), halfspace(P, fr.B + fr.slab * fr.up, fr.up))
-
-    def sdf_myo(self, P):
-        return np.maximum(self.sdf_outer(P), -self.sdf_lv(P))
-
-
 class _Aorta:
     """Aorta (label 6): root in the aortic orifice, ascending part, arch; its outlet cap where the arch turns down."""
 
-    def __init__(self, A: dict, fr: _LVFrame):
+    def __init__(self, A: dict, fr: LVFrame):
         up = fr.up
         self.r_root = r_root = A["ao_radius"]
         self.a0 = a0 = fr.c_ao_ed + 0.2 * up  # starts inside the aortic channel
-        asc_dir = _unit(0.55 * up + np.array([0.25, 0.25, 1.0]))
+        asc_dir = unit(0.55 * up + np.array([0.25, 0.25, 1.0]))
         a1 = a0 + A["ao_ascending"] * asc_dir
         self.asc = asc = bezier([a0, a0 + 0.45 * A["ao_ascending"] * up, a1 - 0.3 * A["ao_ascending"] * Z, a1], 8)
-        h_arch = _unit(_rot_about(np.array([-0.55, -1.0, 0.0]), Z, A["ao_arch_turn"]))
+        h_arch = unit(rotate_about(np.array([-0.55, -1.0, 0.0]), Z, A["ao_arch_turn"]))
         rarch = A["ao_arch_radius"]
         oc = a1 + rarch * h_arch
         th_end = math.radians(135)
@@ -316,7 +127,7 @@ class _Aorta:
         ao_r[1] = 0.5 * (fr.r_ao_ed + r_root) * 1.05  # sinus
         ao_r[-4:] = r_root * np.linspace(1.0, 0.88, 4)  # the arch tapers a little
         self.radii = ao_r
-        self.end_t = _unit(ao_pts[-1] - ao_pts[-2])  # the cut plane's normal (the chord of the last segment)
+        self.end_t = unit(ao_pts[-1] - ao_pts[-2])  # the cut plane's normal (the chord of the last segment)
         self.box = Box.around(ao_pts, r_root + 3)
 
     def sdf(self, P):
@@ -337,7 +148,7 @@ class _LA:
                "rspv": (0.7, -0.65, 0.35), "ripv": (0.7, -0.65, -0.3)}
     PV_SIGN = {"lspv": 1, "lipv": -1, "rspv": -1, "ripv": 1}
 
-    def __init__(self, A: dict, fr: _LVFrame, mm3: float):
+    def __init__(self, A: dict, fr: LVFrame, mm3: float):
         self.A, self.fr = A, fr
         self.sh = sh = A["atrial_shape"]
         self.axes = np.eye(3)
@@ -352,9 +163,9 @@ class _LA:
         vest = ([fr.c_mi + 0.3 * fr.slab * fr.up, self.mi_top + 4 * fr.up, cen], [fr.r_mi, fr.r_mi, 0.8 * r.min()])
         pvs = []  # the veins are always there; variant "mmwhs" just leaves them out of the labels
         for nm, d0 in self.PV_DIRS.items():
-            d = _unit(_rot_about(_unit(d0), Z, self.PV_SIGN[nm] * A["pv_spread"]))
+            d = unit(rotate_about(unit(d0), Z, self.PV_SIGN[nm] * A["pv_spread"]))
             rr = A["pv_radius"] * (0.92 if nm[1] == "i" else 1.0)
-            t_s = _ray_ellipsoid(cen, self.axes, r, d)
+            t_s = ray_ellipsoid(cen, self.axes, r, d)
             pvs.append((nm, cen + (t_s - 6.0) * d, cen + (t_s + A["pv_length"]) * d, rr, d))
         return r, cen, vest, pvs
 
@@ -386,8 +197,8 @@ class _RA:
         A = self.A
         r = q * self.r0
         cen = la_cen + np.array([0.6 * la_r[0] + 0.75 * r[0], 0.9 * la_r[1] + 6.0, -0.5 * r[2]])
-        svc_d = _unit([0.05, -0.15, 1.0])
-        ivc_d = _unit([-0.05, 0.1, -1.0])
+        svc_d = unit([0.05, -0.15, 1.0])
+        ivc_d = unit([-0.05, 0.1, -1.0])
         cav = [("svc", cen + 0.7 * r[2] * Z, cen + (r[2] + A["cava_length"]) * svc_d, A["svc_radius"], svc_d),
                ("ivc", cen - 0.7 * r[2] * Z, cen + (r[2] + A["cava_length"]) * ivc_d, A["ivc_radius"], ivc_d)]
         return r, cen, cav
@@ -410,7 +221,7 @@ class _RA:
 class _PA:
     """Pulmonary artery (label 7): RV outflow, trunk anterior-left of the aortic root, left and right branches."""
 
-    def __init__(self, A: dict, fr: _LVFrame, ao: _Aorta, la: _LA, ra: _RA, gap: float):
+    def __init__(self, A: dict, fr: LVFrame, ao: _Aorta, la: _LA, ra: _RA, gap: float):
         up, w, b = fr.up, fr.w, fr.b
         self.r_pa = r_pa = A["pa_radius"]
         r_root, ao_pts, asc = ao.r_root, ao.pts, ao.asc
@@ -420,12 +231,12 @@ class _PA:
         rvot_start = fr.rv_c + 0.8 * b * w - 6 * up
         self.rvot = rvot = bezier([rvot_start, rvot_start + 12 * up + 6 * w, pv0 - 10 * Z, pv0], 6)
         self.rvot_r = np.linspace(1.1 * r_pa, 0.95 * r_pa, len(rvot))
-        pa_dir = _unit([-0.3, -0.8, 0.5])  # up and back, to the bifurcation under the arch
+        pa_dir = unit([-0.3, -0.8, 0.5])  # up and back, to the bifurcation under the arch
         bif = _repel((pv0 + A["pa_length"] * pa_dir)[None], ao_pts, r_root + r_pa + clear)[0]
-        trunk = bezier([pv0 - 4.0 * _unit(pv0 - rvot[-2]), pv0 + 0.4 * A["pa_length"] * Z, bif], 6)
+        trunk = bezier([pv0 - 4.0 * unit(pv0 - rvot[-2]), pv0 + 0.4 * A["pa_length"] * Z, bif], 6)
         trunk[1:] = _repel(trunk[1:], ao_pts, r_root + r_pa + clear)
         self.rb = rb = A["pa_branch_radius"]
-        lpa_d = _unit([-0.6, -0.75, -0.15])
+        lpa_d = unit([-0.6, -0.75, -0.15])
         lpa = bezier([bif, bif + 8 * pa_dir, bif + 8 * pa_dir + A["pa_branch_length"] * lpa_d], 5)
         lpa[1:] = _repel(lpa[1:], ao_pts, r_root + rb + clear)
         # the right branch runs right over the LA roof, behind the ascending aorta, and ends behind the SVC
@@ -446,7 +257,7 @@ class _PA:
         self.trunk, self.lpa, self.rpa = trunk, lpa, rpa
         self.caps, self.vessels = [], []
         for nm, br in (("lpa", lpa), ("rpa", rpa)):
-            t_end = _unit(br[-1] - br[-2])
+            t_end = unit(br[-1] - br[-2])
             self.caps.append({"region": 7, "name": nm, "center": br[-1], "normal": t_end})
             self.vessels.append((nm, np.vstack([br[-1], br[-1] + 35 * t_end + np.array([0, 0, -10.0])]),
                                  np.array([rb, 0.7 * rb])))
@@ -465,7 +276,7 @@ class _RV:
     TOP = 3.0  # the RV base sits a little above the LV base plane
     R_TRI = 13.0  # tricuspid annulus about 26 mm across
 
-    def __init__(self, A: dict, fr: _LVFrame, lv: _LV, pa: _PA):
+    def __init__(self, A: dict, fr: LVFrame, lv: LV, pa: _PA):
         self.fr, self.lv, self.pa = fr, lv, pa
         g = fr.g
         self.r0 = np.array([0.78 * g["L0"], 1.35 * g["b0"], 1.55 * g["c0"] * A["rv_wrap"]])
@@ -488,42 +299,19 @@ class _RV:
             d = smin(d, tube(P, pa.rvot, pa.rvot_r), BLEND)
             return np.maximum(d, -sdf_outer(P))
 
-        box = _union_box(_ellipsoid_box(rv_c, axes, r, 3.0), Box.around(np.vstack([pa.rvot, tri[0]]), pa.r_pa * 1.2 + 4))
+        box = union_box(ellipsoid_box(rv_c, axes, r, 3.0), Box.around(np.vstack([pa.rvot, tri[0]]), pa.r_pa * 1.2 + 4))
         return sdf, box
-
-
-def _solve_scales(A, M, phase, mm3, lv: _LV, ao: _Aorta, pa: _PA, la: _LA, ra: _RA, rv: _RV, restrict):
-    """``(q_la, q_ra, q_rv)``: the chamber scales whose composed volumes are the drawn ones at ``phase``."""
-    targets = {
-        2: A["la_volume"] * motion.atrium_ratio(phase, M["phase_es"], M["la_fill"]) * mm3,
-        4: A["ra_volume"] * motion.atrium_ratio(phase, M["phase_es"], M["ra_fill"]) * mm3,
-        5: A["rv_volume"] * motion.ventricle_ratio(phase, M["phase_es"], M["rv_ef"]) * mm3,
-    }
-    fixed = {3: (lv.sdf_lv, lv.box), 1: (lv.sdf_myo, lv.box), 6: (ao.sdf, ao.box), 7: (pa.sdf, pa.box)}
-    # calibration grid: everything the chambers can reach at up to 1.5x their nominal size
-    la_r1, la_c1 = la.parts(1.5)[:2]
-    ra_c1 = ra.parts(1.5, la_c1, la_r1)[1]
-    reach = [la.sdf_q(1.5)[1], ra.sdf_q(1.5, la_c1, la_r1)[1], rv.sdf_q(1.5, ra_c1)[1]]
-    cal = _Calibrator(_union_box(lv.box, ao.box, pa.box, *reach))
-    for lab, (fn, box) in fixed.items():
-        cal.add(lab, fn, box, restrict)
-    q_la = cal.solve(2, lambda q: la.sdf_q(q), targets[2], restrict)
-    la_r, la_cen = la.parts(q_la)[:2]
-    q_ra = cal.solve(4, lambda q: ra.sdf_q(q, la_cen, la_r), targets[4], restrict)
-    ra_cen = ra.parts(q_ra, la_cen, la_r)[1]
-    q_rv = cal.solve(5, lambda q: rv.sdf_q(q, ra_cen), targets[5], restrict)
-    return q_la, q_ra, q_rv
 
 
 def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate: bool = True) -> Heart:
     """The canonical geometry of one subject at one cardiac phase.
 
-    Each structure has its builder (:class:`_LV`, :class:`_Aorta`, :class:`_LA`, :class:`_RA`,
-    :class:`_PA`, :class:`_RV`), all placed from the LV's frame (:func:`_lv_frame`). Chamber
+    Each structure has its builder (:class:`LV`, :class:`_Aorta`, :class:`_LA`, :class:`_RA`,
+    :class:`_PA`, :class:`_RV`), all placed from the LV's frame (:func:`lv_frame`). Chamber
     volumes (LA, RA, RV) are *solved*: each chamber's body is scaled until its volume after
     composition (walls, priorities, vessel stubs included) matches the drawn end-diastolic
-    volume times the phase's volume ratio, on a 4 mm calibration grid (:func:`_solve_scales`,
-    secant steps in :meth:`_Calibrator.solve`).
+    volume times the phase's volume ratio, on a 4 mm calibration grid (:func:`solve_scales`,
+    secant steps in :meth:`Calibrator.solve`).
 
     Args:
         params: a parameter set from :func:`~heartkit.phantom.params.sample_params`
@@ -534,16 +322,14 @@ def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate
     Returns:
         :class:`Heart` (canonical frame, mm).
     """
-    from .compose import GAP, restrict
-
     A, M = params["anatomy"], params["motion"]
     s = params["pose"]["scale"]
     wh = variant == "wh"
     f = motion.ed_fraction(phase, M["phase_es"])
     mm3 = 1000.0 / s**3  # world mL -> canonical mm^3
 
-    fr = _lv_frame(A, M, phase, s)
-    lv = _LV(fr)
+    fr = lv_frame(A, M, phase, s)
+    lv = LV(fr)
     ao = _Aorta(A, fr)
     la = _LA(A, fr, mm3)
     ra = _RA(A, la, mm3)
@@ -552,7 +338,7 @@ def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate
     caps, vessels = [ao.cap(), *pa.caps], [ao.vessel(), *pa.vessels]
     q_la = q_ra = q_rv = 1.0
     if calibrate:
-        q_la, q_ra, q_rv = _solve_scales(A, M, phase, mm3, lv, ao, pa, la, ra, rv, restrict)
+        q_la, q_ra, q_rv = solve_scales(A, M, phase, mm3, lv, ao, pa, la, ra, rv, restrict)
     la_r, la_cen, _vest, pvs = la.parts(q_la)
     ra_r, ra_cen, cav = ra.parts(q_ra, la_cen, la_r)
     sdf_la, la_box = la.sdf_q(q_la, veins=wh)
@@ -580,49 +366,8 @@ def build_heart(params: dict, phase: float = 0.0, variant: str = "wh", calibrate
     order = {"aorta": 0, "lpa": 1, "rpa": 2, "lspv": 3, "lipv": 4, "rspv": 5, "ripv": 6, "svc": 7, "ivc": 8}
     caps = sorted(caps, key=lambda cp: order[cp["name"]])
     caps = [{"region": cp["region"], "name": cp["name"], "center": np.asarray(cp["center"], float),
-             "normal": _unit(cp["normal"])} for cp in caps]
+             "normal": unit(cp["normal"])} for cp in caps]
     info = {"lv": fr.g, "scales": {"LA": q_la, "RA": q_ra, "RV": q_rv}, "la_radii": la_r.tolist(),
             "ra_radii": ra_r.tolist(), "f": f, "long_axis": fr.u.tolist(), "septal_axis": fr.v.tolist(), "gap": GAP}
     walls = {5: A["rv_wall"], 2: 2.0, 4: 2.0, 6: 2.0, 7: 2.0}
     return Heart(structures=structures, caps=caps, vessels=vessels, walls=walls, info=info)
-
-
-class _Calibrator:
-    """Composed chamber volumes on a coarse canonical grid (spacing ``h`` mm), for the scale solves."""
-
-    def __init__(self, box: Box, h: float = 4.0):
-        ax = [np.arange(lo, hi + h, h, dtype=np.float32) for lo, hi in zip(box.lo, box.hi)]
-        self.G = np.stack(np.meshgrid(*ax, indexing="ij")).reshape(3, -1)
-        self.h = h
-        self.d: dict[int, np.ndarray] = {}
-
-    def _eval(self, fn, box: Box) -> np.ndarray:
-        d = np.full(self.G.shape[1], FAR, np.float32)
-        idx = box.select(self.G)
-        if idx.size:
-            d[idx] = fn(self.G[:, idx])
-        return d
-
-    def add(self, label, fn, box, restrict):
-        self.d[label] = restrict(label, self._eval(fn, box), self.d)
-
-    def solve(self, label, make, target: float, restrict, tol: float = 0.01) -> float:
-        """Scale ``q`` such that the composed volume of ``make(q)`` is ``target`` mm^3; keeps its field."""
-
-        def vol(q):
-            fn, box = make(q)
-            d = restrict(label, self._eval(fn, box), self.d)
-            return _soft_volume(d, self.h), d
-
-        q0, (v0, d0) = 1.0, vol(1.0)
-        q1 = q0 * (target / max(v0, 1.0)) ** (1 / 3)
-        v1, d1 = vol(q1)
-        for _ in range(6):
-            if abs(v1 - target) < tol * target or abs(v1 - v0) < 1e-6:
-                break
-            q2 = float(np.clip(q1 + (target - v1) * (q1 - q0) / (v1 - v0), 0.5 * q1, 1.5 * q1))
-            q0, v0 = q1, v1
-            q1 = q2
-            v1, d1 = vol(q1)
-        self.d[label] = d1
-        return q1

@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import argparse
 
+from ..io.layout import MANIFEST
+from ..io.output import add_output_flags
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", required=True, help="cohort folder to create (must not exist or be empty)")
+    parser.add_argument("--out", required=True, help="cohort folder to create (an existing, non-empty one is refused unless --overwrite)")
     parser.add_argument("--n", type=int, default=1, help="number of subjects (seeds SEED .. SEED+N-1); default 1")
     parser.add_argument("--size", type=int, default=64, help="voxels per axis of the render grid (32-256) over each subject's field of view (170-240 mm); default 64")
     parser.add_argument("--modality", default="ct", help="ct (HU, stored int16) or mr (a.u., float32); default ct")
@@ -32,6 +35,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "wide fields are centred on the body, with the heart off-centre as in a chest scan")
     parser.add_argument("--workers", type=int, default=1, help="processes generating subjects in parallel (same files); default 1")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_output_flags(parser)
 
 
 def run(args) -> int:
@@ -50,8 +54,8 @@ def run(args) -> int:
     out = write_cohort(args.out, n=args.n, size=args.size, modality=args.modality, seed=args.seed,
                        phases=args.phases, crop=args.crop, variant=args.variant, spacing=args.spacing,
                        show_progress=not args.no_progress, phase=phase, workers=args.workers,
-                       fov_mm=args.fov_mm)
-    man = json.loads((out / "manifest.json").read_text())
+                       fov_mm=args.fov_mm, overwrite=args.overwrite)
+    man = json.loads((out / MANIFEST).read_text())
     print(f"wrote {man['n']} subject(s) to {out} ({man['modality']}, {man['size']}^3, variant {man['variant']})")
     for s in man["subjects"][:20]:
         v = s.get("volumes_ml") or s["volumes_ml_by_phase"][0]

@@ -24,6 +24,7 @@ import numpy as np
 from .._log import get_logger, progress
 from ..errors import InputError, OutputExistsError
 from ..io import atomic_dir, atomic_write_json
+from ..io.layout import MANIFEST, SUBJECT, phase_name
 from . import params as P
 from .crop import check_crop
 from .subject import generate_subject
@@ -77,7 +78,7 @@ def write_series(folder, seed: int, phases: int, size: int = 64, modality: str =
     vols, names, first = [], [], None
     for t in range(phases):
         s = generate_subject(seed, size=size, modality=modality, phase=t / phases, variant=variant, crop=crop, **options)
-        nm = f"phase_{t:02d}"
+        nm = phase_name(t)
         s.write(folder / nm)
         vols.append(s.volumes_ml)
         names.append(nm)
@@ -94,7 +95,7 @@ def write_series(folder, seed: int, phases: int, size: int = 64, modality: str =
         "params": first.params,
         "caps_phase_00": first.caps,
     }
-    atomic_write_json(folder / "subject.json", summary)
+    atomic_write_json(folder / SUBJECT, summary)
     return summary
 
 
@@ -114,11 +115,11 @@ def _write_one(job) -> dict:
 
 def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 0, phases: int | None = None,
                  crop=False, variant: str = "wh", spacing: float | None = None, show_progress: bool = True,
-                 phase=None, workers: int = 1, fov_mm: float | None = None) -> Path:
+                 phase=None, workers: int = 1, fov_mm: float | None = None, overwrite: bool = False) -> Path:
     """Generate and write a cohort folder (all or nothing).
 
     Args:
-        out: the cohort folder; must not exist or be empty.
+        out: the cohort folder; must not exist or be empty, unless ``overwrite``.
         n: number of subjects (seeds ``seed .. seed + n - 1``).
         size, modality, variant, crop, spacing: as :func:`~heartkit.phantom.generate_subject`.
         seed: first seed.
@@ -130,11 +131,12 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
         workers: processes that generate subjects in parallel (the files are the same for any number).
         fov_mm: every subject's field of view (100-400 mm) instead of its own draw; wide fields are centred
             on the body, with the heart off-centre (:func:`~heartkit.phantom.subject.field_center`).
+        overwrite: replace an existing ``out`` (folder) once the new cohort is complete.
     Returns:
         the folder.
     Raises:
         InputError: a bad argument (nothing is written).
-        OutputExistsError: ``out`` holds another cohort or other files.
+        OutputExistsError: ``out`` holds another cohort or other files (and not ``overwrite``).
     """
     n = _check_int(n, "n", 1, 100000)
     size = P.check_size(size)
@@ -158,10 +160,11 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
     if out.exists():
         if not out.is_dir():
             raise OutputExistsError(f"{out}: exists and is not a folder")
-        if (out / "manifest.json").exists():
-            raise OutputExistsError(f"{out}: holds another cohort (manifest.json); choose a new folder or remove it")
-        if any(out.iterdir()):
-            raise OutputExistsError(f"{out}: exists and is not empty; choose a new folder")
+        if (out / MANIFEST).exists() and not overwrite:
+            raise OutputExistsError(f"{out}: holds another cohort ({MANIFEST}); pass --overwrite to replace it, "
+                                    "or choose a new folder")
+        if any(out.iterdir()) and not overwrite:
+            raise OutputExistsError(f"{out}: exists and is not empty; pass --overwrite to replace it, or choose a new folder")
     options = {} if spacing is None else {"spacing": spacing}
     if fov_mm is not None:
         if spacing is not None:
@@ -208,6 +211,6 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
                 entries = list(progress(pool.map(_write_one, args), total=n, desc=f"phantom {modality}",
                                         unit="subject", **bar))
         manifest["subjects"] = entries
-        atomic_write_json(tmp / "manifest.json", manifest)
+        atomic_write_json(tmp / MANIFEST, manifest)
     log.info("wrote %d subjects to %s", n, out)
     return out

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .._log import get_logger
+from ..io.layout import IMAGE, LABEL, SUBJECT, TRUTH
 
 log = get_logger(__name__)
 
@@ -18,12 +19,12 @@ def _load_folder(folder: Path):
     from ..errors import MissingFileError
     from ..io import read_mesh, read_nifti
 
-    if not (folder / "image.nii.gz").exists():
-        raise MissingFileError(f"{folder}: no image.nii.gz (not a subject folder)")
-    img, aff = read_nifti(folder / "image.nii.gz")
-    lab, _ = read_nifti(folder / "label.nii.gz")
-    truth = read_mesh(folder / "truth.vtp")
-    meta = json.loads((folder / "subject.json").read_text()) if (folder / "subject.json").exists() else {}
+    if not (folder / IMAGE).exists():
+        raise MissingFileError(f"{folder}: no {IMAGE} (not a subject folder)")
+    img, aff = read_nifti(folder / IMAGE)
+    lab, _ = read_nifti(folder / LABEL)
+    truth = read_mesh(folder / TRUTH)
+    meta = json.loads((folder / SUBJECT).read_text()) if (folder / SUBJECT).exists() else {}
     return img, lab, aff, truth, meta.get("modality", "ct")
 
 

@@ -13,6 +13,8 @@ surface, metric to within a few percent nearby, which is all the composition
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 FAR = np.float32(1e3)  # "far outside": value used where a primitive is not evaluated
@@ -30,6 +32,11 @@ __all__ = [
     "bezier",
     "catmull_rom",
     "Box",
+    "ellipsoid_box",
+    "union_box",
+    "rotate_about",
+    "unit",
+    "ray_ellipsoid",
 ]
 
 
@@ -256,3 +263,36 @@ class Box:
         m &= (P[1] >= self.lo[1]) & (P[1] <= self.hi[1])
         m &= (P[2] >= self.lo[2]) & (P[2] <= self.hi[2])
         return np.flatnonzero(m)
+
+
+def ellipsoid_box(center, axes, radii, margin: float) -> Box:
+    """Axis-aligned box around an ellipsoid (centre ``(3,)`` mm, rows of ``axes`` ``(3, 3)`` scaled by ``radii`` ``(3,)`` mm), grown by ``margin`` mm."""
+    half = np.sqrt(((np.asarray(axes) * np.asarray(radii)[:, None]) ** 2).sum(0))
+    return Box(np.asarray(center) - half - margin, np.asarray(center) + half + margin)
+
+
+def union_box(*boxes: Box) -> Box:
+    """The smallest box holding every one of ``boxes``."""
+    return Box(np.min([b.lo for b in boxes], 0), np.max([b.hi for b in boxes], 0))
+
+
+# --------------------------------------------------------------------------- vectors (canonical frame)
+def rotate_about(v, axis, deg) -> np.ndarray:
+    """Vector ``v`` ``(3,)`` rotated about ``axis`` ``(3,)`` (any length) by ``deg`` degrees (Rodrigues); ``(3,)`` float64."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    t = math.radians(deg)
+    v = np.asarray(v, float)
+    return v * math.cos(t) + np.cross(a, v) * math.sin(t) + a * (a @ v) * (1 - math.cos(t))
+
+
+def unit(v) -> np.ndarray:
+    """``v`` ``(3,)`` scaled to length 1, float64."""
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def ray_ellipsoid(center, axes, radii, d) -> float:
+    """Distance (mm) from ``center`` to the ellipsoid (rows of ``axes`` ``(3, 3)``, ``radii`` ``(3,)`` mm) along unit ``d`` ``(3,)``."""
+    q = np.asarray(axes) @ d / np.asarray(radii)
+    return 1.0 / float(np.linalg.norm(q))

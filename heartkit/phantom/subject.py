@@ -24,6 +24,8 @@ import numpy as np
 
 from .._log import get_logger
 from ..errors import InputError
+from ..geometry import label_surfaces, voxel_count_volumes
+from ..io.layout import IMAGE, LABEL, SUBJECT, TRUTH
 from ..labels import STRUCTURES
 from . import anatomy, compose, crop as crop_mod, image as image_mod, params as P, scanner as scanner_mod, torso
 from .motion import check_phase
@@ -83,8 +85,6 @@ class Subject:
             ``pyvista.PolyData`` in world mm with point/cell ``RegionId`` and outward point ``Normals``
             (cached for the default smoothing).
         """
-        from ..geometry.label_surfaces import label_surfaces
-
         default = (n_iter, pass_band) == (30, 0.05)
         if default and self._truth is not None:
             return self._truth.copy()
@@ -125,10 +125,10 @@ class Subject:
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        write_nifti(folder / "image.nii.gz", self.image, self.affine, dtype=np.int16 if self.modality == "ct" else np.float32)
-        write_nifti(folder / "label.nii.gz", self.labels, self.affine, dtype=np.uint8)
-        write_mesh(folder / "truth.vtp", self.truth())
-        atomic_write_json(folder / "subject.json", self.meta())
+        write_nifti(folder / IMAGE, self.image, self.affine, dtype=np.int16 if self.modality == "ct" else np.float32)
+        write_nifti(folder / LABEL, self.labels, self.affine, dtype=np.uint8)
+        write_mesh(folder / TRUTH, self.truth())
+        atomic_write_json(folder / SUBJECT, self.meta())
         return folder
 
     def save(self, folder, overwrite: bool = False) -> Path:
@@ -187,8 +187,8 @@ def _check_spacing(spacing, size: int, fov_mm: float = P.FOV_MM) -> float:
 
 
 def _volumes(labels: np.ndarray, spacing: float) -> dict:
-    counts = np.bincount(labels.ravel(), minlength=8)
-    return {STRUCTURES[l]: float(counts[l] * spacing**3 / 1000.0) for l in sorted(STRUCTURES)}
+    mm3 = voxel_count_volumes(labels, spacing**3)
+    return {STRUCTURES[l]: float(mm3[l] / 1000.0) for l in sorted(STRUCTURES)}
 
 
 def _labels(params: dict, size: int, spacing: float, phase: float, variant: str, center=(0.0, 0.0, 0.0)):

@@ -13,6 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, MissingFileError
+from ..io.layout import IMAGE, phase_folders, phase_name
+from ..io.nifti import read_nifti_header
+from ..io.output import add_output_flags
 from .predictor import FIT_MODES
 
 
@@ -38,7 +41,7 @@ def configure(p):
                         "paper's direct path, the network's handles), labels or probabilities (segment, then fit: the "
                         "template's handles fitted to the network's own segmentation; the fitted mesh is written as "
                         "one more block, mesh_block{last+1}.vtp)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder")
+    add_output_flags(p)
 
 
 def _cases(inputs) -> list[tuple[str, Path, str]]:
@@ -49,27 +52,19 @@ def _cases(inputs) -> list[tuple[str, Path, str]]:
         if not p.exists():
             raise MissingFileError(f"{p}: no such file or folder")
         if p.is_file():
-            import nibabel as nib
-
-            try:
-                nd = len(nib.load(str(p)).shape)
-            except Exception as e:
-                from ..errors import FileFormatError
-
-                raise FileFormatError(f"{p}: not a readable NIfTI file ({e})") from None
+            nd = len(read_nifti_header(p).shape)
             name = p.name.replace(".nii.gz", "").replace(".nii", "")
             name = p.parent.name if name == "image" else name
             out.append((name, p, "series4d" if nd == 4 else "image"))
-        elif any(c.is_dir() and c.name.startswith("phase_") for c in p.iterdir()):
+        elif phase_folders(p):
             out.append((p.name, p, "series"))
-        elif (p / "image.nii.gz").exists():
-            out.append((p.name, p / "image.nii.gz", "image"))
+        elif (p / IMAGE).exists():
+            out.append((p.name, p / IMAGE, "image"))
         else:
             subs = sorted(c for c in p.iterdir() if c.is_dir())
-            found = _cases([str(c) for c in subs if (c / "image.nii.gz").exists() or any(
-                d.is_dir() and d.name.startswith("phase_") for d in c.iterdir())])
+            found = _cases([str(c) for c in subs if (c / IMAGE).exists() or phase_folders(c)])
             if not found:
-                raise InputError(f"{p}: holds no image.nii.gz, phase_*/ folders or case folders")
+                raise InputError(f"{p}: holds no {IMAGE}, phase_*/ folders or case folders")
             out += found
     return out
 
@@ -134,7 +129,7 @@ def run(args) -> int:
                 print(f"{name}: {preds[0].seconds:.3f} s ({what}), {len(preds[0].blocks)} blocks -> {Path(args.out) / base.relative_to(tmp)}")
             else:
                 for t, p in enumerate(preds):
-                    p.write(base / f"phase_{t:02d}")
+                    p.write(base / phase_name(t))
                 rows = volume_table(preds)
                 buf = io.StringIO()
                 w = csv.DictWriter(buf, fieldnames=list(rows[0]))

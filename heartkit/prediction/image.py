@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..frames import Cube
+from ..io.layout import SUBJECT
 
 
 @dataclass
@@ -71,7 +72,7 @@ def read_modality(image_path) -> str | None:
     """The modality recorded in a phantom's ``subject.json`` next to ``image_path`` (or None)."""
     import json
 
-    p = Path(image_path).parent / "subject.json"
+    p = Path(image_path).parent / SUBJECT
     if p.exists():
         try:
             m = json.loads(p.read_text()).get("modality")

@@ -17,6 +17,7 @@ import torch
 from .._log import get_logger
 from ..errors import InputError
 from ..frames import Cube
+from ..geometry import label_surfaces, to_polydata, voxel_count_volumes
 from ..labels import STRUCTURES
 
 log = get_logger(__name__)
@@ -91,7 +92,7 @@ def labels_to_mesh(labels, cube, smooth: bool = False):
     Marching cubes of each structure's binary mask at 0.5, unsmoothed, every connected component
     kept (:func:`heartkit.metrics.surface.surface_from_labels`: zero-padded so it closes at the
     cube's border, oriented outward). With ``smooth`` the ground-truth recipe is used instead
-    (:func:`heartkit.geometry.label_surfaces`: blur, windowed-sinc smoothing, decimation, largest
+    (:func:`heartkit.geometry.voxels.label_surfaces`: blur, windowed-sinc smoothing, decimation, largest
     component only). Structures absent from ``labels`` are left out (debug log).
 
     Args:
@@ -104,7 +105,6 @@ def labels_to_mesh(labels, cube, smooth: bool = False):
     Raises:
         InputError: bad labels, or no structure present (nothing to mesh).
     """
-    from ..geometry import label_surfaces, to_polydata
     from ..metrics.surface import surface_from_labels
 
     cube = _as_cube(cube)
@@ -137,6 +137,5 @@ def label_volumes_ml(labels, cube) -> dict[str, float]:
     """
     cube = _as_cube(cube)
     lab = _check_labels(labels, cube)
-    counts = np.bincount(lab.ravel(), minlength=max(STRUCTURES) + 1)
-    voxel_ml = cube.spacing ** 3 / 1000.0
-    return {name: float(counts[s]) * voxel_ml for s, name in STRUCTURES.items()}
+    mm3 = voxel_count_volumes(lab, cube.spacing ** 3, max(STRUCTURES) + 1)
+    return {name: float(mm3[s] / 1000.0) for s, name in STRUCTURES.items()}

@@ -9,20 +9,20 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger
-from ..errors import FileFormatError, InputError, MissingFileError, MismatchError
+from ..errors import FileFormatError, InputError, MismatchError
 from ..frames import Cube
 from ..template.core import Template
 from ..labels import STRUCTURES
+from ..space.build import space_onto
+from ..space.container import DeformationSpace
 from ..space.fit import fit_handles
+from ..space.lookup import find_space
 from ..space.targets import label_targets, probability_targets
 from .image import PreparedImage, prepare_array, read_modality
 from .meshes import to_world_mesh
 
 log = get_logger(__name__)
 
-#: where checkpoints' deformation spaces are looked for, besides explicit paths
-REPO_TEMPLATES = Path(__file__).resolve().parents[2] / "templates"
-_PASS_SPACE = "pass --space with the space file the model was trained with"
 #: how a prediction's mesh is made: the network's handles ("none", the paper's direct path), or the
 #: template's handles fitted to the network's segmentation (its labels, or its class probabilities)
 FIT_MODES = ("auto", "none", "labels", "probabilities")
@@ -96,90 +96,6 @@ def _one_line(msg: str) -> str:
         why = " ".join(m.group(1).split()).split(". ")[0].rstrip(".")
         return f"{head} (torch.load with weights_only=True refused it: {why})"
     return " ".join(msg.split())
-
-
-def locate_space(space_hash: str, hints=(), cache=True):
-    """Find the :class:`~heartkit.space.DeformationSpace` with hash ``space_hash``.
-
-    Looks at each path in ``hints`` (files, or folders holding ``*space*.npz``), then
-    ``templates/*space*.npz`` of the repository, then (``cache=True``) every ``.npz`` of
-    the space cache (:func:`heartkit.space.build.default_cache_dir`). Files are matched by
-    the hash of their handle sets, so W is read only from the match.
-    Raises MissingFileError when none matches.
-    """
-    from ..space import DeformationSpace
-    from ..space.build import default_cache_dir
-    from ..space.container import file_space_hash
-
-    cands, where = [], []
-    for h in [*hints, REPO_TEMPLATES]:
-        if h is None:
-            continue
-        h = Path(h)
-        where.append(str(h))
-        cands += [h] if h.is_file() else sorted(h.glob("*space*.npz"))
-    if cache:
-        where.append(f"the cache {default_cache_dir()}")
-        cands += sorted(default_cache_dir().glob("*.npz"))
-    seen = set()
-    for c in cands:
-        if c in seen or not c.exists():
-            continue
-        seen.add(c)
-        if file_space_hash(c) != space_hash:
-            continue
-        try:
-            sp = DeformationSpace.load(c)
-        except FileFormatError:
-            continue
-        if sp.hash() == space_hash:
-            log.info("deformation space %s: %s", space_hash, c)
-            return sp
-    raise MissingFileError(
-        f"deformation space {space_hash}: not found in {', '.join(dict.fromkeys(where))}; {_PASS_SPACE}"
-    )
-
-
-def build_default_space(space_hash: str, recipe=None, template_hash=None, counts=None, cache_dir=None):
-    """Rebuild the space with hash ``space_hash`` from a committed default template, and cache it.
-
-    Args:
-        space_hash: the hash the result must have.
-        recipe: a checkpoint's ``space_recipe``
-            (``{"template": "wh", "template_hash", "counts", "k"}``, :func:`heartkit.space.defaults.space_recipe`).
-        template_hash, counts: without a recipe (older checkpoints), every default template whose
-            hash is ``template_hash`` is tried with these handle counts and k = 2.
-        cache_dir: where :func:`~heartkit.space.defaults.default_space` caches it (default: the space cache).
-    Returns:
-        the space, or None when no default template gives ``space_hash``.
-    """
-    from ..space.build import default_cache_dir
-    from ..space.defaults import default_space
-    from ..template.defaults import default_template_hashes, default_template_path
-
-    hashes = default_template_hashes()
-    try:
-        if recipe:
-            tries = [(recipe["template"], [int(c) for c in recipe["counts"]], int(recipe["k"]))]
-            tries = tries if hashes.get(recipe["template"]) == recipe.get("template_hash") else []
-        else:
-            tries = [(v, sorted({int(c) for c in counts}), 2) for v, h in hashes.items() if h == template_hash and counts]
-    except (KeyError, TypeError, ValueError):  # a malformed recipe: nothing to rebuild from
-        tries = []
-    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    for variant, cs, k in tries:
-        log.warning("deformation space %s: building it once from %s (handles %s, k=%d; under a minute on 2 cores), "
-                    "cached in %s", space_hash, default_template_path(variant), cs, k, folder)
-        try:
-            sp = default_space(variant, cs, k=k, cache_dir=folder)
-        except InputError as e:
-            log.warning("deformation space %s: cannot build from the %r template (%s)", space_hash, variant, e)
-            continue
-        if sp.hash() == space_hash:
-            return sp
-        log.warning("deformation space %s: the %r template with handles %s, k=%d gives %s instead",
-                    space_hash, variant, cs, k, sp.hash())
-    return None
 
 
 #: the committed localiser (used when a checkpoint has none next to it)
@@ -260,16 +176,15 @@ class Predictor:
         Args:
             checkpoint: path to the ``.pt`` file.
             space: a DeformationSpace, a path to one, or None to find it by the hash the
-                checkpoint records (:func:`locate_space`: next to the checkpoint, in ``templates/``,
-                in the space cache) or else rebuild it once from a committed default template
-                (:func:`build_default_space`, about a minute, then cached).
+                checkpoint records (:func:`heartkit.space.lookup.find_space`: next to the checkpoint, in
+                ``templates/``, in the space cache, or else rebuilt once from a committed default template,
+                about a minute, then cached).
             localiser: the heart localiser for ``roi="auto"``: a path, ``None`` (none), or ``"auto"``:
                 ``localiser.pt`` next to the checkpoint, else the committed ``pretrained/localiser.pt``.
             fit: ``"auto"``, ``"none"``, ``"labels"`` or ``"probabilities"`` (see :class:`Predictor`).
         """
         fit = check_fit_mode(fit)
         from ..nn.model import HeartDeformNet
-        from ..space import DeformationSpace
         from ..nn.checkpoint import read_checkpoint
 
         checkpoint = Path(checkpoint)
@@ -281,15 +196,8 @@ class Predictor:
         if isinstance(space, (str, Path)):
             space = DeformationSpace.load(space)
         if space is None:
-            try:
-                space = locate_space(want, [checkpoint.parent, checkpoint.parent.parent])
-            except MissingFileError as e:
-                hc = payload.get("handle_counts") or []
-                space = build_default_space(want, payload.get("space_recipe"), payload.get("template_hash"), hc)
-                if space is None:
-                    why = str(e).removesuffix(f"; {_PASS_SPACE}")
-                    raise MissingFileError(f"{checkpoint}: {why}, and no committed default template rebuilds it; "
-                                           f"{_PASS_SPACE}") from None
+            space = find_space(want, [checkpoint.parent, checkpoint.parent.parent], payload.get("space_recipe"),
+                               payload.get("template_hash"), payload.get("handle_counts"), name=str(checkpoint))
         if space.hash() != want:
             raise MismatchError(f"{checkpoint}: trained with deformation space {want}, the given space is {space.hash()}")
         try:
@@ -308,8 +216,6 @@ class Predictor:
 
     def onto_weights(self, other: Template) -> dict:
         """W of another template in the same frame, interpolated from the space's tet mesh."""
-        from ..space import space_onto
-
         return space_onto(self.space, other.vertices)
 
     def region(self, image, affine, modality: str, roi="auto", name: str = "image") -> tuple[Cube, dict]:

@@ -21,20 +21,19 @@ A plain 3D NIfTI is accepted as a one-phase "series" (what ``predict_series`` ha
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import FileFormatError, InputError, MismatchError, MissingFileError
+from ..io.layout import IMAGE, phase_folders
+from ..io.nifti import read_nifti_header
 
 __all__ = ["SeriesInfo", "check_series", "AFFINE_TOL_MM"]
 
 #: largest difference (mm, any affine entry) between two phases' affines that still counts as the same grid
 AFFINE_TOL_MM = 1e-4
-
-_PHASE = re.compile(r"^phase_\d+$")
 
 
 @dataclass(frozen=True)
@@ -59,25 +58,18 @@ class SeriesInfo:
 
 
 def _header(path: Path):
-    import nibabel as nib
-
-    if not path.exists():
-        raise MissingFileError(f"{path}: no such file")
-    try:
-        img = nib.load(str(path))
-        return tuple(int(s) for s in img.shape), np.asarray(img.affine, np.float64)
-    except Exception as e:  # nibabel raises many kinds; all mean "not a readable NIfTI"
-        raise FileFormatError(f"{path}: not a readable NIfTI file ({type(e).__name__}: {e})") from None
+    h = read_nifti_header(path)
+    return h.shape, h.affine
 
 
 def _phase_dirs(folder: Path, image: str) -> list[Path]:
-    phases = sorted(p for p in folder.iterdir() if p.is_dir() and _PHASE.match(p.name))
+    phases = phase_folders(folder)
     if not phases:  # older layouts: any sub-folder holding an image
         phases = sorted(p for p in folder.iterdir() if p.is_dir() and (p / image).exists())
     return phases
 
 
-def check_series(source, image: str = "image.nii.gz", min_phases: int = 2) -> SeriesInfo:
+def check_series(source, image: str = IMAGE, min_phases: int = 2) -> SeriesInfo:
     """Validate a series (folder of phase folders, or a 4D / 3D NIfTI) from its headers.
 
     Args:

@@ -8,6 +8,7 @@ Example (the committed ``pretrained/localiser.pt``)::
 from __future__ import annotations
 
 from ..io.atomic import check_output_file
+from ..io.output import add_output_flags
 
 
 def configure(p) -> None:
@@ -17,7 +18,7 @@ def configure(p) -> None:
     p.add_argument("--minutes", type=float, default=8.0, help="training time after the data is made; default 8")
     p.add_argument("--max-steps", type=int, default=None, help="or stop after this many steps")
     p.add_argument("--workers", type=int, default=1, help="processes making phantoms; default 1")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    add_output_flags(p)
 
 
 def run(args) -> int:

@@ -5,7 +5,8 @@ Entry points: :func:`build_space` (template -> :class:`DeformationSpace`),
 :func:`space_onto` (W on another mesh in the same frame),
 :func:`biharmonic_coordinates` (W on a tet mesh, heartkit's or libigl's solver),
 :func:`surface_biharmonic_coordinates` (the surface-only teaching variant),
-:class:`FreeFormDeformation` (Bernstein lattice, same interface).
+:class:`FreeFormDeformation` (Bernstein lattice, same interface),
+:func:`find_space` (a checkpoint's space by hash: on disk, in the cache, else rebuilt from a default template).
 """
 
 from .container import DeformationSpace
@@ -19,6 +20,7 @@ def __getattr__(name):
         "surface_biharmonic_coordinates": "surface", "FreeFormDeformation": "ffd", "union_surface": "union",
         "tetrahedralize": "tets", "template_handles": "handles", "farthest_point_sampling": "handles",
         "barycentric_matrix": "interpolate", "default_space": "defaults", "space_recipe": "defaults",
+        "find_space": "lookup", "locate_space": "lookup",
     }
     if name in lazy:
         import importlib
@@ -31,4 +33,5 @@ __all__ = [
     "DeformationSpace", "default_space", "space_recipe", "build_space", "load_or_build_space", "space_onto", "swap_template",
     "biharmonic_coordinates", "laplacian_energy", "surface_biharmonic_coordinates", "FreeFormDeformation",
     "union_surface", "tetrahedralize", "template_handles", "farthest_point_sampling", "barycentric_matrix",
+    "find_space", "locate_space",
 ]

@@ -37,6 +37,7 @@ import time
 import numpy as np
 
 from ..errors import InputError, MeshError
+from ..geometry import tet_volumes
 from .._log import get_logger
 
 log = get_logger(__name__)
@@ -61,8 +62,7 @@ def _check_tets(vertices, tets):
     unused = np.setdiff1d(np.arange(len(V)), T)
     if len(unused):
         raise MeshError(f"vertices: {len(unused)} vertices belong to no tet (e.g. {unused[:5].tolist()}); remove them")
-    a, b, c, d = (V[T[:, i]] for i in range(4))
-    vol = np.abs(np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a))) / 6.0
+    vol = np.abs(tet_volumes(V, T))
     diag = float(np.linalg.norm(np.ptp(V, axis=0)))
     bad = np.flatnonzero(vol <= 1e-14 * diag**3)
     if len(bad):

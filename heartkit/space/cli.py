@@ -18,6 +18,7 @@ import time
 
 from ..errors import InputError
 from ..io.atomic import check_output_file
+from ..io.output import add_output_flags
 
 
 def configure(p) -> None:
@@ -40,7 +41,7 @@ def configure(p) -> None:
     p.add_argument("--outside", default="clamp", choices=["clamp", "extrapolate"],
                    help="with --onto: weights of points outside the tet mesh (default clamp)")
     p.add_argument("--out", required=True, metavar="SPACE.npz", help="output deformation space (.npz)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    add_output_flags(p)
 
 
 def run(args) -> int:

@@ -26,6 +26,8 @@ from ..errors import InputError, MissingFileError
 from ..frames import Cube
 from ..io import atomic_write_json, read_nifti
 from ..io.atomic import atomic_dir, atomic_path
+from ..io.layout import LABEL
+from ..io.output import add_output_flags, refuse_existing
 from ..io.mesh import write_mesh
 from ..labels import STRUCTURES, VARIANTS
 from .container import DeformationSpace
@@ -49,14 +51,14 @@ def configure(p) -> None:
                    help="the image whose cube gives the grid frame (default: the target NIfTI, or the "
                         "label.nii.gz beside a surface)")
     p.add_argument("--rounds", type=int, default=6, help="ICP rounds per handle set (default 6)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder")
+    add_output_flags(p)
 
 
 def _reference(args, target: Path) -> Path:
     if args.reference:
         return Path(args.reference)
     if target.suffix.lower() in _SURFACE:
-        ref = target.with_name("label.nii.gz")
+        ref = target.with_name(LABEL)
         if not ref.exists():
             raise MissingFileError(f"{target}: a surface needs the image it belongs to for its cube; no "
                                    f"{ref.name} beside it, so pass --reference IMAGE.nii.gz")
@@ -68,8 +70,7 @@ def run(args) -> int:
     target = Path(args.target)
     if not target.exists():
         raise MissingFileError(f"{target}: no such file")
-    if Path(args.out).exists() and not args.overwrite:
-        raise InputError(f"--out: {args.out} already exists (pass --overwrite to replace it)")
+    refuse_existing(args.out, args.overwrite)
     ref = _reference(args, target)
     shape_src, ref_affine = read_nifti(ref, ndim=(3, 4))
     cube = Cube.for_image(shape_src.shape[:3], ref_affine, 64)

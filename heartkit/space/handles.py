@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError, MeshError
+from ..geometry import mesh_edges
 from .._log import get_logger
 
 log = get_logger(__name__)
@@ -26,9 +27,7 @@ def edge_graph(vertices, faces):
     import scipy.sparse as sp
 
     V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces, dtype=np.int64)
-    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    e = np.unique(np.sort(e, axis=1), axis=0)
+    e = mesh_edges(faces)
     w = np.linalg.norm(V[e[:, 0]] - V[e[:, 1]], axis=1)
     n = len(V)
     G = sp.coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))

@@ -16,6 +16,7 @@ import tempfile
 import numpy as np
 
 from ..errors import InputError, MeshError
+from ..geometry import check_surface, signed_volume, tet_volumes
 from .._log import get_logger
 
 log = get_logger(__name__)
@@ -36,8 +37,6 @@ def max_volume_for(vertices, faces, target_vertices: int) -> float:
     Returns:
         max tet volume in the vertices' units cubed.
     """
-    from ..geometry import signed_volume
-
     V = np.asarray(vertices, dtype=np.float64)
     vol = abs(signed_volume(V, faces))
     interior = max(int(target_vertices) - len(V), len(V) // 4, 1)
@@ -77,8 +76,6 @@ def tetrahedralize(
     """
     import igl.copyleft.tetgen as tg
 
-    from ..geometry import check_surface
-
     V = np.ascontiguousarray(vertices, dtype=np.float64)
     F = np.ascontiguousarray(faces, dtype=np.int64)
     if V.ndim != 2 or V.shape[1] != 3:
@@ -114,8 +111,7 @@ def tetrahedralize(
         raise MeshError(f"{name}: TetGen produced no tets (flags {flags!r}); the surface may self-intersect: remesh it")
     if not np.array_equal(TV[:n_keep], np.vstack([V, P])):
         raise MeshError(f"{name}: TetGen moved input vertices (flags {flags!r}); expected Y to keep them")
-    a, b, c, d = (TV[TT[:, i]] for i in range(4))
-    neg = np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) < 0
+    neg = tet_volumes(TV, TT) < 0
     TT[neg] = TT[neg][:, [0, 2, 1, 3]]
     used = np.zeros(len(TV), bool)
     used[TT.ravel()] = True

@@ -4,9 +4,9 @@ The biharmonic weights are solved on a tet mesh of the *union* of the heart's
 structures. Boolean mesh unions of touching, overlapping surfaces are fragile;
 this module goes through a voxel grid instead:
 
-1. inside mask = union over structures of a scan-line voxelisation
-   (VTK ``vtkPolyDataToImageStencil`` through pyvista; one structure at a time
-   so overlaps do not cancel),
+1. inside mask = union over structures of the kit's voxeliser
+   (:func:`heartkit.geometry.surfaces_mask`, generalised winding numbers; one
+   structure at a time so overlaps do not cancel),
 2. a signed distance: exact (``igl.point_mesh_squared_distance``) in a narrow
    band around the level set, Euclidean distance transform of the mask
    elsewhere, and its level set ``margin`` voxels *outside* the structures by
@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError, MeshError
-from ..geometry import check_surface, largest_component, self_intersecting_pairs, signed_volume, to_polydata
+from ..geometry import (check_surface, largest_component, self_intersecting_pairs, signed_volume,
+                        surfaces_mask, to_polydata)
 from .._log import get_logger
 
 log = get_logger(__name__)
@@ -44,15 +45,11 @@ def _pieces(template, TF):
     return [TF[comp == c] for c in np.unique(comp)]
 
 
-def _inside_mask(TV, pieces, origin, h, shape):
-    import pyvista as pv
-
-    ref = pv.ImageData(dimensions=tuple(int(x) for x in shape), spacing=(h, h, h), origin=tuple(float(x) for x in origin))
-    mask = np.zeros(int(np.prod(shape)), bool)
-    for F in pieces:
-        vm = to_polydata(TV, F).voxelize_binary_mask(reference_volume=ref)
-        mask |= np.asarray(vm.point_data[vm.point_data.keys()[0]]) > 0
-    return mask.reshape(tuple(shape[::-1])).transpose(2, 1, 0)  # VTK order is x fastest
+def _inside_mask(TV, pieces, origin, h, shape) -> np.ndarray:
+    """``[I, J, K]`` bool: voxels (spacing ``h``, voxel 0 at ``origin``, the template's frame) inside any piece."""
+    A = np.diag([h, h, h, 1.0])
+    A[:3, 3] = origin
+    return surfaces_mask([(TV, F) for F in pieces], shape, A)
 
 
 def _signed_distance(TV, TF, mask, origin, h, lo, hi):

@@ -5,7 +5,7 @@ the handle-count and loss-term ablations, training without crop augmentation) is
 then evaluated on the same held-out test subjects; each arm's evaluation is one dict (the
 runner writes it as ``arms/<ARM>/eval.json``). Modules: :mod:`.stats` (summaries and paired
 tests against the reference arm) and :mod:`.report` (``metrics.json``, the figures and
-``report.md``, laid out like the paper's tables).
+``report.md``, laid out like the paper's tables: :mod:`.aggregate`, :mod:`.findings`, :mod:`.render`).
 """
 
 from .arms import ARMS, Arm, select_arms

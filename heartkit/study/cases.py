@@ -7,6 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger
+from ..io.layout import IMAGE, LABEL
+from ..metrics import mesh_labels
+from ..viz.report import save_figure
 
 log = get_logger(__name__)
 
@@ -59,10 +62,7 @@ def case_figure(models: dict, evals: dict, folder: Path, modality: str, path: Pa
 
     from ..frames import voxel_to_world
     from ..io.nifti import read_nifti
-    from ..metrics.surface import as_surface
-    from ..metrics.voxelize import mesh_to_labels
     from ..viz.slices import default_window, label_cmap
-    from .report import save_png
 
     picks = pick_cases(evals["ours"], modality)
     if not picks:
@@ -73,19 +73,15 @@ def case_figure(models: dict, evals: dict, folder: Path, modality: str, path: Pa
     cmap = label_cmap()
     for r, (kind, case) in enumerate(picks):
         c = Path(folder) / case
-        img, aff = read_nifti(c / "image.nii.gz", ndim=3, dtype=np.float32)
-        lab, laff = read_nifti(c / "label.nii.gz")
+        img, aff = read_nifti(c / IMAGE, ndim=3, dtype=np.float32)
+        lab, laff = read_nifti(c / LABEL)
         zc = voxel_to_world(np.argwhere(lab > 0).mean(0, keepdims=True), laff)[0, 2]
         im, ext = _axial(img, aff, zc)
         lo, hi = default_window(img, modality)
         panels = [("truth", lab, None)]
         for a in arms:
             mesh, _ = models[a].mesh(img, aff, modality, name=str(c))
-            if mesh is None:
-                pl = np.zeros(lab.shape, np.uint8)
-            else:
-                s = as_surface(mesh, "mesh")
-                pl = mesh_to_labels(s.vertices, s.faces, s.face_region, lab.shape, laff)
+            pl = np.zeros(lab.shape, np.uint8) if mesh is None else mesh_labels(mesh, lab.shape, laff)
             d = next((x["dice"]["WH"] for x in evals[a]["cases"][modality] if x["case"] == case), None)
             panels.append((evals[a].get("label", a), pl, d))
         for j, (title, labels, d) in enumerate(panels):
@@ -103,6 +99,4 @@ def case_figure(models: dict, evals: dict, folder: Path, modality: str, path: Pa
     fig.suptitle(f"{modality.upper()} test subjects where ours did best, typically and worst (axial, through the heart)",
                  fontsize=9)
     fig.tight_layout()
-    out = save_png(fig, Path(path))
-    plt.close(fig)
-    return out
+    return save_figure(fig, Path(path))

@@ -15,7 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger, progress
+from ..geometry import voxel_count_volumes, voxel_volume_mm3
+from ..io.layout import IMAGE, LABEL, TRUTH, case_folders, phase_folders, series_folders
 from ..labels import STRUCTURES
+from ..metrics import evaluate_case
 from .arms import Arm
 from .completion import crop_top, vertex_shift_mm
 from .plan import StudyPlan
@@ -27,14 +30,6 @@ __all__ = ["ArmModel", "load_arm", "evaluate_arm"]
 NAMES = list(STRUCTURES.values())
 #: what a segmentation's meshes can be scored on (no caps)
 SEG_METRICS = ("dice", "hd", "assd", "self_intersection_pct", "intersect_other_pct")
-
-
-def _cases(folder: Path) -> list[Path]:
-    return sorted(p for p in Path(folder).iterdir() if (p / "image.nii.gz").exists())
-
-
-def _series(folder: Path) -> list[Path]:
-    return sorted(p for p in Path(folder).iterdir() if (p / "phase_00").is_dir())
 
 
 class ArmModel:
@@ -102,15 +97,14 @@ def _params(model) -> dict:
 
 def _static(am: ArmModel, folder: Path) -> tuple[list[dict], list[float]]:
     from ..io.nifti import read_nifti
-    from ..metrics.evaluate import evaluate_case
     from ..prediction.image import read_modality
 
     rows, secs = [], []
-    for c in progress(_cases(folder), desc=f"{am.arm.name}: test {folder.name}", leave=False):
-        img, aff = read_nifti(c / "image.nii.gz", ndim=3, dtype=np.float32)
-        lab, laff = read_nifti(c / "label.nii.gz")
-        mesh, s = am.mesh(img, aff, read_modality(c / "image.nii.gz") or "ct", name=str(c))
-        truth = c / "truth.vtp"
+    for c in progress(case_folders(folder), desc=f"{am.arm.name}: test {folder.name}", leave=False):
+        img, aff = read_nifti(c / IMAGE, ndim=3, dtype=np.float32)
+        lab, laff = read_nifti(c / LABEL)
+        mesh, s = am.mesh(img, aff, read_modality(c / IMAGE) or "ct", name=str(c))
+        truth = c / TRUTH
         if mesh is None:  # an empty segmentation: Dice 0, no distances
             r = {"dice": {n: 0.0 for n in [*NAMES, "WH"]}}
         else:
@@ -137,8 +131,8 @@ def _completion(am: ArmModel, folder: Path, plan: StudyPlan) -> dict:
 
     region = am.space.template.region
     per = []
-    for c in progress(_cases(folder)[: plan.completion_cases], desc=f"{am.arm.name}: completion", leave=False):
-        img, aff = read_nifti(c / "image.nii.gz", ndim=3, dtype=np.float32)
+    for c in progress(case_folders(folder)[: plan.completion_cases], desc=f"{am.arm.name}: completion", leave=False):
+        img, aff = read_nifti(c / IMAGE, ndim=3, dtype=np.float32)
         cube = Cube.for_image(img.shape, aff, am.size)
         ref, _ = am.mesh(img, aff, "ct", name=str(c), cube=cube)
         row = []
@@ -155,36 +149,35 @@ def _completion(am: ArmModel, folder: Path, plan: StudyPlan) -> dict:
 def _motion(am: ArmModel, folder: Path) -> dict:
     """Per-phase whole-heart Dice and LV volumes of every held-out series."""
     from ..io.nifti import read_nifti
-    from ..metrics.dice import dice
-    from ..metrics.motion import ejection_fraction, mesh_volumes_ml, phase_folders, truth_volumes_ml
-    from ..metrics.surface import as_surface
-    from ..metrics.voxelize import mesh_to_labels
+    from ..metrics.motion import ejection_fraction, truth_volumes_ml
 
     out = []
-    for s in progress(_series(folder), desc=f"{am.arm.name}: 4D series", leave=False):
+    for s in progress(series_folders(folder), desc=f"{am.arm.name}: 4D series", leave=False):
         truth, _ = truth_volumes_ml(s, structures=("LV",))
         dices, lv = [], []
-        for ph in phase_folders(s):
-            img, aff = read_nifti(ph / "image.nii.gz", ndim=3, dtype=np.float32)
-            lab, laff = read_nifti(ph / "label.nii.gz")
+        for ph in phase_folders(s, LABEL):
+            img, aff = read_nifti(ph / IMAGE, ndim=3, dtype=np.float32)
+            lab, laff = read_nifti(ph / LABEL)
             mesh, _ = am.mesh(img, aff, "ct", name=str(ph))
-            if mesh is None:
+            if mesh is None:  # an empty segmentation: Dice 0
                 pl = np.zeros(lab.shape, np.uint8)
+                dices.append(0.0)
             else:
-                surf = as_surface(mesh, "mesh")
-                pl = mesh_to_labels(surf.vertices, surf.faces, surf.face_region, lab.shape, laff)
-            dices.append(float(dice(pl, lab)["WH"]))
+                r = evaluate_case(mesh, lab, laff, metrics=["dice", "volume_ml"] if am.correspondence else ["dice"],
+                                  keep_labels=True)
+                pl = r.pred_labels
+                dices.append(float(r.dice["WH"]))
             if am.correspondence:
-                lv.append(mesh_volumes_ml(mesh, ("LV",))["LV"])
+                lv.append(r.volume_ml["LV"])
             else:  # marching cubes of a segmentation: the LV label's own volume
-                lv.append(float((pl == 3).sum() * abs(np.linalg.det(laff[:3, :3])) / 1000.0))
+                lv.append(float(voxel_count_volumes(pl, voxel_volume_mm3(laff))[3] / 1000.0))
         out.append({"series": s.name, "dice_wh": dices, "lv_ml_pred": lv, "lv_ml_truth": list(truth["LV"]),
                     "ef_pred": ejection_fraction(lv), "ef_truth": ejection_fraction(truth["LV"])})
     return {"series": out, "correspondence": am.correspondence}
 
 
 def evaluate_arm(am: ArmModel, plan: StudyPlan, cohorts: dict, summary: dict) -> dict:
-    """The arm's ``eval.json`` dict (the schema of :mod:`heartkit.study.report`)."""
+    """The arm's ``eval.json`` dict (the schema of :mod:`heartkit.study.aggregate`)."""
     arm = am.arm
     cases, secs = {}, []
     for mod in ("ct", "mr"):

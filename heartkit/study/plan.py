@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, fields
 
 from ..demo.plan import DemoPlan
 from ..errors import InputError
+from ..io.jsonable import json_safe
 
 __all__ = ["StudyPlan", "FRACTIONS"]
 
@@ -65,7 +66,7 @@ class StudyPlan(DemoPlan):
         return cls(**{**small, **changes})
 
     def to_dict(self) -> dict:
-        return json.loads(json.dumps(asdict(self)))
+        return json_safe(asdict(self), finite=False)
 
     def fingerprint(self) -> str:
         """Hash of every field: a run folder belongs to one plan."""

@@ -40,7 +40,7 @@ def check_folder(out: Path, plan: StudyPlan) -> None:
     if old.get("fingerprint") != plan.fingerprint():
         diff = plan.differences(old.get("plan") or {})
         raise InputError(f"{out}: made by another study configuration (differs in {', '.join(diff) or 'its plan'}); "
-                         "use the same options to resume it, --fresh to start over, or another --out")
+                         "use the same options to resume it (--resume), --overwrite to start over, or another --out")
 
 
 def arm_space(arm: Arm, out: Path):

@@ -142,7 +142,7 @@ def compare_arms(evals: dict, ref: str = "ours", metrics=("dice", "hd"), modalit
     """Paired tests of every arm against ``ref`` on the same test cases (paired by case id).
 
     Args:
-        evals: ``{arm: eval dict}`` (see :mod:`heartkit.study.report` for the eval dict).
+        evals: ``{arm: eval dict}`` (see :mod:`heartkit.study.aggregate` for the eval dict).
         ref: the reference arm.
         metrics: per-structure CASE fields to test (Dice is 0..1, HD in mm; the tests do not care).
         modalities: which ``cases`` lists to use.

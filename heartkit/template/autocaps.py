@@ -54,7 +54,9 @@ import numpy as np
 from .._log import get_logger
 from ..errors import InputError
 from ..frames import world_to_voxel
+from ..geometry import face_adjacency, face_normals, plane_basis, vertex_face_incidence
 from ..labels import STRUCTURES
+from .surface import label_volume, structure_surface
 
 log = get_logger(__name__)
 
@@ -98,11 +100,7 @@ def _worst_sector(d, cos, w, n0, sectors: int = 8) -> float:
     """
     if len(d) == 0:
         return 1.0
-    a = np.cross(n0, [1.0, 0.0, 0.0])
-    if np.linalg.norm(a) < 0.5:
-        a = np.cross(n0, [0.0, 1.0, 0.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(n0, a)
+    a, b = plane_basis(n0)
     theta = np.arctan2(d @ b, d @ a)
     k = np.minimum(((theta + np.pi) / (2 * np.pi) * sectors).astype(np.int64), sectors - 1)
     sw = np.bincount(k, weights=w, minlength=sectors)
@@ -117,11 +115,7 @@ def _ring_outside(labels, affine, region, p0, n0, radius, h, angles: int = 16) -
     Behind a cut vessel end the vessel is only as wide as the cap: the rings lie outside it. Behind a flat
     patch of a chamber wall or of a vessel's side, the structure goes on sideways: the rings lie inside.
     """
-    a = np.cross(n0, [1.0, 0.0, 0.0])
-    if np.linalg.norm(a) < 0.5:
-        a = np.cross(n0, [0.0, 1.0, 0.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(n0, a)
+    a, b = plane_basis(n0)
     t = np.linspace(0, 2 * np.pi, angles, endpoint=False)
     u = np.cos(t)[:, None] * a + np.sin(t)[:, None] * b
     pts = [p0 - n0 * d + u * (f * radius) for d in (h, 2 * h) for f in (1.35, 1.7)]
@@ -141,15 +135,12 @@ def cap_candidates(labels, affine, region: int, patch_angle: float = 25.0, min_r
         min_radius: patches smaller than this (equal-area disc radius, in voxels ``h``) are skipped.
         flat_radius: neighbourhood radius of the flatness (voxels ``h``).
         min_flatness: seeds are faces at least this flat.
-        mask_sigma, smooth_iterations: the fine surface (see :func:`heartkit.template.build.structure_surface`).
+        mask_sigma, smooth_iterations: the fine surface (see :func:`heartkit.template.surface.structure_surface`).
     Returns:
         per patch ``{"region", "center" (3,) world mm, "normal" (3,) unit, out of the structure,
         "radius_mm", "rim_cos", "ring_outside", "outside", "faces"}`` (scores of step 3), flattest seed first.
     """
     from scipy.sparse.csgraph import connected_components
-
-    from .build import structure_surface
-    from ..geometry import face_adjacency, face_normals, vertex_face_incidence
 
     A = np.asarray(affine, np.float64)
     h = float(np.linalg.norm(A[:3, :3], axis=0).max())
@@ -261,8 +252,6 @@ def find_caps(labels, affine, structures=VESSEL_STRUCTURES, rim_cos: float = 0.6
         "radius_mm"}`` (the form :func:`heartkit.template.caps.apply_caps` takes), in structure order.
         A searched structure with no flat end gets a WARNING naming it.
     """
-    from .build import label_volume
-
     lab, A = label_volume(labels, affine)
     caps = []
     for r in structures:

@@ -1,6 +1,6 @@
 """Build a whole-heart :class:`~heartkit.template.Template` from a label volume.
 
-Per structure (Kong & Shadden 2022):
+Per structure (Kong & Shadden 2022; :func:`~heartkit.template.surface.structure_surface`):
 
 1. the structure's binary mask, largest connected component, lightly smoothed
    (Gaussian, ``mask_sigma`` voxels) and padded so that a structure cut by the
@@ -24,22 +24,23 @@ structure (22,827 in all).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .._log import get_logger
-from ..errors import InputError, MeshError
+from ..errors import InputError
 from ..frames import Cube, world_to_grid
-from ..geometry import (check_surface, largest_component, mask_isosurface, polydata_arrays, remove_unreferenced,
-                        signed_volume, surface_report, to_polydata)
-from ..labels import STRUCTURES, VARIANTS, normalize_labels
+from ..geometry import check_surface, signed_volume, surface_report
+from ..labels import STRUCTURES, VARIANTS
+from .autocaps import VESSEL_STRUCTURES, find_caps
+from .caps import apply_caps
 from .core import Template
+from .surface import (DEFAULT_SMOOTH_ITERATIONS, DEFAULT_TARGET_VERTICES, label_volume, smooth_surface,
+                      structure_surface)
 
 log = get_logger(__name__)
 
-#: vertices per structure of the default templates (the original used 3,260)
-DEFAULT_TARGET_VERTICES = 800
-#: windowed-sinc iterations, per structure and again on the assembled mesh
-DEFAULT_SMOOTH_ITERATIONS = 50
 
 __all__ = [
     "DEFAULT_TARGET_VERTICES",
@@ -48,114 +49,6 @@ __all__ = [
     "structure_surface",
     "structure_summary",
 ]
-
-
-def _smooth(V, F, iterations: int, pass_band: float):
-    if iterations <= 0:
-        return V
-    m = to_polydata(V, F).smooth_taubin(
-        n_iter=int(iterations), pass_band=pass_band, boundary_smoothing=True,
-        feature_smoothing=False, non_manifold_smoothing=False, normalize_coordinates=True,
-    )
-    return np.asarray(m.points, np.float64)
-
-
-def _closed_ok(V, F, genus: int = 0) -> bool:
-    r = surface_report(V, F)
-    return r["closed"] and r["manifold"] and r["oriented"] and r["components"] == 1 and r["genus"] == genus
-
-
-def _decimate(V, F, target: int, name: str, genus: int = 0):
-    """Decimate a closed surface of genus ``genus`` to about ``target`` vertices (F = 2 V - 4 + 4 genus)."""
-    import igl
-
-    n = len(V)
-    while n < 1.2 * target:  # too coarse: refine first (loop subdivision keeps it closed and smooth)
-        m = to_polydata(V, F).subdivide(1, "loop")
-        V, F = polydata_arrays(m)
-        n = len(V)
-    target_faces = 2 * target - 4 + 4 * genus
-    red = 1.0 - target_faces / len(F)
-    m = to_polydata(V, F).decimate(red, volume_preservation=True)
-    V2, F2 = polydata_arrays(m)
-    if _closed_ok(V2, F2, genus) and abs(len(V2) - target) <= 0.05 * target:
-        return V2, F2
-    log.info("%s: vtkQuadricDecimation gave %d vertices or a broken surface; using libigl qslim", name, len(V2))
-    out = igl.qslim(np.asfortranarray(V), np.asfortranarray(F, dtype=np.int32), int(target_faces))
-    return remove_unreferenced(out[0], out[1])
-
-
-def structure_surface(
-    mask,
-    affine,
-    target_vertices: int = DEFAULT_TARGET_VERTICES,
-    smooth_iterations: int = DEFAULT_SMOOTH_ITERATIONS,
-    pass_band: float = 0.1,
-    mask_sigma: float = 0.75,
-    name: str = "structure",
-    genus: int = 0,
-):
-    """One structure's closed surface from its binary mask.
-
-    Args:
-        mask: ``[I, J, K]`` bool, voxel frame.
-        affine: ``(4, 4)`` voxel -> world mm (RAS).
-        target_vertices: vertex count after decimation (``None`` or 0: no decimation).
-        smooth_iterations: windowed-sinc iterations before decimation.
-        pass_band: windowed-sinc pass band (smaller smooths more).
-        mask_sigma: Gaussian sigma (voxels) applied to the mask before marching cubes.
-        name: for messages.
-        genus: the genus the surface must have (0 for every MMWHS structure;
-            a myocardium with separate mitral and aortic openings has genus 1).
-    Returns:
-        ``(V, F)``: ``(n, 3)`` float64 world mm, ``(f, 3)`` int64, outward oriented.
-    Raises:
-        InputError if the mask is empty; MeshError if no closed genus-0 surface results.
-    """
-    from scipy import ndimage
-
-    m = np.asarray(mask, bool)
-    if not m.any():
-        raise InputError(f"labels: {name} has no voxels")
-    lab, nl = ndimage.label(m)
-    if nl > 1:
-        sizes = np.bincount(lab.ravel())
-        sizes[0] = 0
-        m = lab == sizes.argmax()
-    # zero padding beyond the volume: a structure cut by the border closes with a flat end
-    V, F = mask_isosurface(m, affine, margin=3, clamp=False, sigma=mask_sigma, min_peak=0.5, orient=False,
-                           name=f"labels: {name}")
-    V, F = largest_component(V, F)
-    m0 = to_polydata(V, F).clean()
-    V, F = polydata_arrays(m0)
-    if signed_volume(V, F) < 0:
-        F = F[:, ::-1].copy()
-    V = _smooth(V, F, smooth_iterations, pass_band)
-    if not _closed_ok(V, F, genus):
-        r = surface_report(V, F)
-        raise MeshError(
-            f"labels: {name} does not give one closed genus-{genus} surface after marching cubes "
-            f"(closed {r['closed']}, manifold {r['manifold']}, components {r['components']}, genus {r['genus']}); "
-            "smooth or close the label mask"
-        )
-    if target_vertices:
-        V, F = _decimate(V, F, int(target_vertices), name, genus)
-    return V, F
-
-
-def label_volume(labels, affine) -> tuple[np.ndarray, np.ndarray]:
-    """A label volume and its affine, checked: ``(labels (I, J, K) uint8 heartkit 0..7, affine (4, 4) float64)``.
-
-    Raises:
-        InputError naming ``labels`` (unknown values, not 3D) or ``affine`` (not 4 x 4).
-    """
-    lab = normalize_labels(labels)
-    if lab.ndim != 3:
-        raise InputError(f"labels: expected a 3D volume, got shape {lab.shape}")
-    A = np.asarray(affine, np.float64)
-    if A.shape != (4, 4):
-        raise InputError(f"affine: expected a 4x4 matrix, got shape {A.shape}")
-    return lab, A
 
 
 def _targets(target_vertices, structures) -> dict:
@@ -226,10 +119,6 @@ def build_template(
         InputError (bad labels, missing structure, bad cap centre), MeshError
         (a structure that gives no closed, manifold, outward genus-0 surface).
     """
-    import time
-
-    from .caps import apply_caps
-
     if variant not in VARIANTS:
         raise InputError(f"variant: expected one of {VARIANTS}, got {variant!r}")
     lab, A = label_volume(labels, affine)
@@ -266,7 +155,7 @@ def build_template(
     V = np.concatenate(Vs)
     F = np.concatenate(Fs)
     region = np.concatenate(R)
-    V = _smooth(V, F, smooth_iterations, pass_band)  # second smoothing, assembled mesh
+    V = smooth_surface(V, F, smooth_iterations, pass_band)  # second smoothing, assembled mesh
     face_region = region[F[:, 0]]
     for s in structures:
         check_surface(V, F[face_region == s], name=f"structure {s} ({STRUCTURES[s]})", genus=_genus(genus, s))
@@ -277,8 +166,6 @@ def build_template(
     )
     log.info("template %s: %d vertices, %d faces in %.2f s", t.name, t.n_vertices, nf, time.perf_counter() - t0)
     if isinstance(caps, str) and caps == "auto":
-        from .autocaps import VESSEL_STRUCTURES, find_caps
-
         caps = find_caps(lab, A, structures=[s for s in VESSEL_STRUCTURES if s in structures])
         log.info("caps auto: %d caps found (%s)", len(caps), ", ".join(c["name"] for c in caps) or "none")
     if caps is not None:

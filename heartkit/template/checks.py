@@ -1,6 +1,6 @@
 """Template checks: every structure closed, manifold, consistently and outward oriented, of its genus.
 
-The mesh-level checks live in :mod:`heartkit.geometry.topology` (:func:`surface_report`,
+The mesh-level checks live in :mod:`heartkit.geometry.connectivity` (:func:`surface_report`,
 :func:`check_surface`, re-exported here); :func:`check_template` runs them per structure.
 """
 

@@ -24,6 +24,8 @@ from pathlib import Path
 
 from ..errors import FileFormatError, InputError
 from ..io.atomic import check_output_file
+from ..io.layout import SUBJECT
+from ..io.output import add_output_flags
 
 
 def configure(p) -> None:
@@ -49,11 +51,11 @@ def configure(p) -> None:
     p.add_argument("--structures", type=int, nargs="+", metavar="L",
                    help="structure labels to build (default all of 1..7)")
     p.add_argument("--name", help="template name (default <variant>_template)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    add_output_flags(p)
 
 
 def _subject_caps(labels: Path):
-    sj = labels.parent / "subject.json"
+    sj = labels.parent / SUBJECT
     if not sj.exists():
         return None, None
     try:

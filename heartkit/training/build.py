@@ -8,6 +8,8 @@ import numpy as np
 import torch
 
 from .._log import get_logger
+from ..frames import Cube, grid_to_world
+from ..metrics import evaluate_case
 from . import ddp
 
 log = get_logger(__name__)
@@ -113,15 +115,16 @@ def default_loss(loss_cfg: dict, space, device):
 
 
 def dice_fn():
-    """``(S_grid [n, 3], faces, region, sample) -> whole-heart Dice`` on the sample's cube grid."""
-    from ..frames import Cube, grid_to_world
-    from ..metrics import dice, mesh_to_labels
+    """``(S_grid [n, 3], faces, region, sample) -> whole-heart Dice`` on the sample's cube grid.
 
+    ``S_grid``: ``(n, 3)`` float64 vertices in the sample cube's grid frame; ``faces``: ``(f, 3)`` int;
+    ``region``: ``(n,)`` per-vertex or ``(f,)`` per-face structure labels; ``sample["labels"]``: ``[S, S, S]``
+    uint8 labels on the cube's voxel grid. Scored by :func:`heartkit.metrics.evaluate_case` (Dice in [0, 1]).
+    """
     def fn(S, faces, region, sample) -> float:
         cube = Cube.from_dict(sample["cube"])
         vw = grid_to_world(S, cube)
         lab = sample["labels"].numpy() if torch.is_tensor(sample["labels"]) else np.asarray(sample["labels"])
-        pred = mesh_to_labels(vw, faces, region, lab.shape, cube.affine)
-        return float(dice(pred, lab)["WH"])
+        return float(evaluate_case((vw, faces, region), lab, cube.affine, metrics=["dice"]).dice["WH"])
 
     return fn

@@ -4,6 +4,7 @@ Examples::
 
     heartkit train --config my.yaml --out runs/r1
     heartkit train --config my.yaml --out runs/r1 --resume          # after an interruption
+    heartkit train --config my.yaml --out runs/r1 --overwrite       # replace the run in runs/r1
     heartkit train --config real.yaml --out runs/ft --init pretrained/model.pt   # fine-tune a trained model
     heartkit train --config my.yaml --out runs/r1 --set train.epochs=5 --set data.size=32
     heartkit train --config my.yaml --out runs/r1 --nproc 2          # 2 processes (torchrun, DDP)
@@ -14,7 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
+from pathlib import Path
+
+from ..io.output import add_output_flags
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -22,7 +27,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.epilog = __doc__.split("\n", 1)[1]
     p.add_argument("--config", metavar="CONFIG.yaml", help="training config (merged onto the packaged defaults)")
     p.add_argument("--out", metavar="RUN", help="run folder (checkpoints, log.csv, loss_curve.png, config.yaml)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    add_output_flags(p, resume="continue the run in --out from its last checkpoint")
     p.add_argument("--init", metavar="CKPT", default=None,
                    help="fine-tune: start from this checkpoint's model weights (best.pt, last.pt or model.pt); "
                         "optimiser, schedule and step count start fresh (= train.init)")
@@ -47,6 +52,12 @@ def run(args) -> int:
     if init and args.resume:
         raise InputError(f"--init: {init} cannot be combined with --resume (--resume continues the run in --out "
                          "from its own last.pt; --init starts a new run from another model's weights)")
+    if args.overwrite and args.resume:
+        raise InputError("--overwrite: cannot be combined with --resume (replace the run in --out, or continue it)")
+    # an existing run in --out is refused by train() unless --resume; --overwrite removes it first, here,
+    # before any process starts (it is not passed on to --nproc's processes)
+    if args.overwrite and Path(args.out).exists():
+        shutil.rmtree(args.out)
     if args.nproc and args.nproc > 1:
         from .ddp import launch
 

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import yaml
 
-from ..errors import FileFormatError, InputError, MissingFileError
+from ..errors import FileFormatError, InputError
+from ..io.reading import read_yaml
 
 __all__ = ["default_config", "load_config", "resolve_config", "save_config", "apply_overrides", "DEFAULT_CONFIG"]
 
@@ -33,13 +34,7 @@ def default_config() -> dict:
 
 
 def _read_yaml(path) -> dict:
-    path = Path(path)
-    if not path.exists():
-        raise MissingFileError(f"{path}: no such config file")
-    try:
-        d = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise FileFormatError(f"{path}: not valid YAML ({e})") from None
+    d = read_yaml(path, "config file")
     if d is None:
         return {}
     if not isinstance(d, dict):

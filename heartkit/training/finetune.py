@@ -9,22 +9,18 @@ and a model of the same parameter names and shapes.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import torch
 
 from .._log import get_logger
 from ..errors import FileFormatError, MismatchError
+from ..io.jsonable import json_safe
 from .checkpoint import read_checkpoint
 
 log = get_logger(__name__)
 
 __all__ = ["config_diff", "load_init"]
-
-
-def _plain(x):
-    return json.loads(json.dumps(x, default=str))
 
 
 def config_diff(theirs: dict | None, ours: dict | None) -> dict:
@@ -39,9 +35,9 @@ def config_diff(theirs: dict | None, ours: dict | None) -> dict:
 
     if not isinstance(theirs, dict) or not isinstance(ours, dict):
         return {}
-    defaults = _plain({f.name: f.default for f in fields(ModelConfig)})
-    a = {**{k: v for k, v in defaults.items() if k not in theirs}, **_plain(theirs)}
-    b = {**{k: v for k, v in defaults.items() if k not in ours}, **_plain(ours)}
+    defaults = json_safe({f.name: f.default for f in fields(ModelConfig)})
+    a = {**{k: v for k, v in defaults.items() if k not in theirs}, **json_safe(theirs)}
+    b = {**{k: v for k, v in defaults.items() if k not in ours}, **json_safe(ours)}
     return {k: (a.get(k), b.get(k)) for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
 
 

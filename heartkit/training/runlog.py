@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..viz.report import new_figure, save_figure
+
 __all__ = ["write_log", "plot_losses", "bar_terms"]
 
 
@@ -42,12 +44,8 @@ def plot_losses(history: list[dict], out: Path) -> None:
 
     A bare ``matplotlib.figure.Figure`` (no pyplot), so it never touches the session's backend.
     """
-    from matplotlib.figure import Figure
-
-    from ..io.atomic import atomic_path
-
     ep = [r["epoch"] for r in history]
-    fig = Figure(figsize=(6.4, 4.0), dpi=100)
+    fig = new_figure((6.4, 4.0), layout=None)
     ax = fig.add_subplot(1, 1, 1)
     for key, style in (("train_loss", "-o"), ("val_loss", "-s")):
         xy = [(e, r[key]) for e, r in zip(ep, history) if r.get(key) is not None and np.isfinite(r[key])]
@@ -68,5 +66,4 @@ def plot_losses(history: list[dict], out: Path) -> None:
         ax2.legend(loc="center right")
     ax.legend(loc="upper right")
     fig.tight_layout()
-    with atomic_path(Path(out) / "loss_curve.png", suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
+    save_figure(fig, Path(out) / "loss_curve.png")

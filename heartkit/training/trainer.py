@@ -377,7 +377,8 @@ def train(config, out_dir, resume: bool = False, *, init=None, model_fn=None, lo
     try:
         has_run = (out / LAST).exists()
         if has_run and not resume:
-            raise OutputExistsError(f"{out}: already holds a training run (pass --resume to continue it, or choose another --out)")
+            raise OutputExistsError(f"{out}: already holds a training run (pass --resume to continue it, --overwrite to replace it, "
+                                  "or choose another --out)")
         start = None if (resume and has_run) else cfg["train"]["init"]
         # reads the space and the init checkpoint, checks the data: fails before any write
         run = TrainingRun(cfg, out, info, model_fn, loss_fn, stop_after_steps, init=start)

@@ -5,12 +5,18 @@
 * :mod:`.render`: :func:`render_meshes` / :func:`save_render` -- off-screen renders coloured by
   structure (``RegionId``) or any array; :func:`show` -- interactive (trame) in a live JupyterLab,
   a static PNG otherwise.
-* :mod:`.explorer`: the handle-deformation explorer.
+* :mod:`.explorer`: the handle-deformation explorer (its bases in :mod:`.bases`, its panel in :mod:`.widgets`,
+  :func:`live_frontend` in :mod:`.offline`).
 * :mod:`.figures`: :func:`show_figure` -- show a matplotlib figure inline (a PNG) and close it.
+* :mod:`.report`: the report toolkit of the demo and the study -- :func:`save_figure` (every PNG file
+  heartkit writes, one :data:`DPI`), :func:`save_screenshot`, markdown tables and number formats.
 """
 
-from .explorer import ControlBasis, HandleExplorer, deformation_spread, explore_handles, live_frontend
+from ..geometry import deformation_spread
+from .bases import ControlBasis
+from .explorer import HandleExplorer, explore_handles
 from .figures import figure_png, image_figure, interactive_figure, show_figure
+from .offline import live_frontend
 from .render import STRUCTURE_COLORS, VIEWS, render_meshes, save_render, show, structure_plotter
 from .slices import PLANES, label_cmap, save_slices, slice_figure
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .report import DPI, save_figure
 
 
 def contour_figure(image, truth_labels, pred_labels, index=None, window=None, modality: str | None = None,
@@ -61,14 +62,6 @@ def contour_figure(image, truth_labels, pred_labels, index=None, window=None, mo
     return fig
 
 
-def save_contours(path, image, truth_labels, pred_labels, dpi: int = 100, **kwargs) -> Path:
-    """:func:`contour_figure` written to a PNG atomically."""
-    import matplotlib.pyplot as plt
-
-    from ..io.atomic import atomic_path
-
-    fig = contour_figure(image, truth_labels, pred_labels, **kwargs)
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
-    return Path(path)
+def save_contours(path, image, truth_labels, pred_labels, dpi: int = DPI, **kwargs) -> Path:
+    """:func:`contour_figure` written to a PNG atomically (:func:`heartkit.viz.report.save_figure`; closed)."""
+    return save_figure(contour_figure(image, truth_labels, pred_labels, **kwargs), path, dpi=dpi)

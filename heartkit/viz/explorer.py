@@ -5,7 +5,7 @@ positions ``P`` (``c x 3``, grid frame) to the ``n`` template vertices
 ``V = W P``: biharmonic coordinates on template handles
 (:class:`~heartkit.space.DeformationSpace`) or a Bernstein free-form lattice
 (:class:`~heartkit.space.ffd.FreeFormDeformation`). :class:`HandleExplorer`
-holds one template, any number of such spaces, and the current control
+holds one template, any number of such spaces (:mod:`heartkit.viz.bases`), and the current control
 offsets; its callbacks (:meth:`~HandleExplorer.select`,
 :meth:`~HandleExplorer.move`, :meth:`~HandleExplorer.set_space`,
 :meth:`~HandleExplorer.set_color`, :meth:`~HandleExplorer.reset`) are plain
@@ -19,157 +19,20 @@ explorer shows a static PNG of its current state.
 
 from __future__ import annotations
 
-import io
-import os
-from dataclasses import dataclass
-
 import numpy as np
 
-from .._log import fast_mode, get_logger
-from ..geometry import deformation_spread
+from .._log import get_logger
 from ..errors import InputError, MismatchError
-from .offline import offline_trame
+from .bases import ControlBasis, as_bases
+from .offline import live_frontend, offline_trame
+from .report import image_bytes
+from .widgets import build_panel
 
 log = get_logger(__name__)
 
 COLOR_MODES = ("weight", "displacement", "region")
 
-__all__ = [
-    "COLOR_MODES",
-    "ControlBasis",
-    "HandleExplorer",
-    "as_bases",
-    "deformation_spread",
-    "explore_handles",
-    "live_frontend",
-]
-
-
-# --------------------------------------------------------------------------- bases
-@dataclass
-class ControlBasis:
-    """One linear deformation basis ``V = W P`` over a template.
-
-    Attributes:
-        name: label shown in the space dropdown.
-        weights: ``(n, c)`` float64 W (rows: template vertices, columns: controls).
-        rest: ``(c, 3)`` float64 control rest positions, grid frame; ``W @ rest``
-            reproduces the template (to solver precision).
-        handle_ids: ``(c,)`` int64 template vertex id of each control (biharmonic
-            handles), or ``None`` when the controls are not template vertices (FFD).
-        kind: ``"biharmonic"``, ``"ffd"`` or ``"linear"`` (for reports).
-    """
-
-    name: str
-    weights: np.ndarray
-    rest: np.ndarray
-    handle_ids: np.ndarray | None = None
-    kind: str = "linear"
-
-    def __post_init__(self):
-        self.weights = np.ascontiguousarray(self.weights, dtype=np.float64)
-        self.rest = np.ascontiguousarray(self.rest, dtype=np.float64)
-        if self.weights.ndim != 2:
-            raise InputError(f"spaces[{self.name!r}]: weights must be (n, c), got shape {self.weights.shape}")
-        c = self.weights.shape[1]
-        if self.rest.shape != (c, 3):
-            raise InputError(f"spaces[{self.name!r}]: expected ({c}, 3) control rest positions, got {self.rest.shape}")
-        if not (np.all(np.isfinite(self.weights)) and np.all(np.isfinite(self.rest))):
-            raise InputError(f"spaces[{self.name!r}]: weights or control positions contain NaN/inf")
-        if self.handle_ids is not None:
-            self.handle_ids = np.asarray(self.handle_ids, dtype=np.int64)
-
-    @property
-    def n_controls(self) -> int:
-        return self.weights.shape[1]
-
-
-def as_bases(spaces, template=None) -> dict[str, ControlBasis]:
-    """Turn space-like objects into named :class:`ControlBasis` objects.
-
-    Args:
-        spaces: one space-like object or a dict ``name -> space-like``. A space-like is
-            a :class:`ControlBasis`; a :class:`~heartkit.space.DeformationSpace`
-            (every handle set becomes its own entry ``"name (c)"`` unless it has one;
-            a swapped space's ``handle_points`` are used as rest positions);
-            a ``(DeformationSpace, count)`` pair; or any object with ``counts`` and
-            ``basis(count)`` returning a :class:`heartkit.space.basis.LinearBasis`
-            (:class:`~heartkit.space.FreeFormDeformation` does).
-        template: unused (kept for callers that pass it; a space knows its template).
-    Returns:
-        ``{name: ControlBasis}`` in the given order.
-    """
-    if not isinstance(spaces, dict):
-        spaces = {_default_name(spaces): spaces}
-    if not spaces:
-        raise InputError("spaces: need at least one deformation space")
-    out: dict[str, ControlBasis] = {}
-    for name, obj in spaces.items():
-        for b in _to_bases(str(name), obj, template):
-            if b.name in out:
-                raise InputError(f"spaces: two entries are both called {b.name!r}")
-            out[b.name] = b
-    return out
-
-
-def _default_name(obj) -> str:
-    if isinstance(obj, ControlBasis):
-        return obj.name
-    space = obj[0] if isinstance(obj, tuple) else obj
-    if isinstance(getattr(space, "handles", None), dict):
-        return f"biharmonic k={getattr(space, 'k', '?')}"
-    return type(space).__name__
-
-
-def _to_bases(name: str, obj, template) -> list[ControlBasis]:
-    if isinstance(obj, ControlBasis):
-        return [obj if obj.name == name else ControlBasis(name, obj.weights, obj.rest, obj.handle_ids, obj.kind)]
-    count = None
-    if isinstance(obj, tuple) and len(obj) == 2:
-        obj, count = obj
-    if not (callable(getattr(obj, "basis", None)) and hasattr(obj, "counts")):
-        raise InputError(f"spaces[{name!r}]: not a deformation space (a DeformationSpace, a FreeFormDeformation, any "
-                         f"object with counts and basis(count), or a ControlBasis), got {type(obj).__name__}")
-    counts = [int(count)] if count is not None else list(obj.counts)
-    for c in counts:
-        if c not in obj.counts:
-            raise InputError(f"spaces[{name!r}]: no {c}-handle set (has {list(obj.counts)})")
-    res = []
-    for c in counts:
-        b = obj.basis(c)
-        label = name if len(counts) == 1 else f"{name} ({c})"
-        res.append(ControlBasis(label, b.weights, b.rest, b.handle_ids, b.kind))
-    return res
-
-
-# --------------------------------------------------------------------------- front end
-def live_frontend() -> bool:
-    """True when a live JupyterLab front end can show a trame view.
-
-    False in fast mode (``HEARTKIT_FAST=1``: CI, tests), when ``HEARTKIT_STATIC=1``,
-    outside a Jupyter kernel, or when trame / ipywidgets are not importable.
-    """
-    if fast_mode() or os.environ.get("HEARTKIT_STATIC", "0") not in ("", "0"):
-        return False
-    try:
-        from IPython import get_ipython
-
-        ip = get_ipython()
-        if ip is None or type(ip).__name__ != "ZMQInteractiveShell":
-            return False
-        import ipywidgets  # noqa: F401
-        import trame  # noqa: F401
-    except Exception:
-        return False
-    return True
-
-
-def _png(img: np.ndarray) -> bytes:
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.fromarray(np.asarray(img, dtype=np.uint8)).save(buf, format="PNG")
-    return buf.getvalue()
+__all__ = ["COLOR_MODES", "HandleExplorer", "explore_handles"]
 
 
 # --------------------------------------------------------------------------- explorer
@@ -207,6 +70,9 @@ class HandleExplorer:
         max_offset: slider range (in ``units``); default 15 % of the template's
             bounding-box diagonal.
     """
+
+    #: the colourings :meth:`set_color` takes (the panel's buttons)
+    color_modes = COLOR_MODES
 
     def __init__(self, spaces, template=None, *, space: str | None = None, color: str = "weight",
                  live: bool | None = None, window_size=(760, 560), max_offset: float | None = None,
@@ -449,7 +315,7 @@ class HandleExplorer:
 
     def image(self, window_size=None) -> bytes:
         """PNG bytes of the current state (see :meth:`screenshot`)."""
-        return _png(self.screenshot(window_size))
+        return image_bytes(self.screenshot(window_size))
 
     def status(self) -> str:
         """One line describing the current state (shown under the view)."""
@@ -467,8 +333,6 @@ class HandleExplorer:
 
             return Image(data=self.image())
         if self._panel is None:
-            from .widgets import build_panel
-
             offline_trame()
             p = self._ensure_plotter()
             self._enable_picking(p)

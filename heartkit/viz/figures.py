@@ -7,12 +7,12 @@ none piles up in memory).
 
 from __future__ import annotations
 
-import io
+from .report import DPI, figure_bytes
 
 __all__ = ["show_figure", "figure_png", "interactive_figure", "image_figure"]
 
 
-def show_figure(fig=None, dpi: int = 100):
+def show_figure(fig=None, dpi: int = DPI):
     """Display a matplotlib figure inline as a PNG picture and close it.
 
     Args:
@@ -23,11 +23,7 @@ def show_figure(fig=None, dpi: int = 100):
     """
     import matplotlib.pyplot as plt
 
-    fig = plt.gcf() if fig is None else fig
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
-    data = buf.getvalue()
+    data = figure_bytes(plt.gcf() if fig is None else fig, dpi=dpi, tight=True)
     try:
         from IPython import get_ipython
         from IPython.display import Image, display
@@ -39,17 +35,12 @@ def show_figure(fig=None, dpi: int = 100):
     return None
 
 
-def figure_png(fig, dpi: int = 100) -> bytes:
-    """A matplotlib figure as PNG bytes (tight bounding box), then closed."""
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
+def figure_png(fig, dpi: int = DPI) -> bytes:
+    """A matplotlib figure as PNG bytes (tight bounding box), then closed (:func:`heartkit.viz.report.figure_bytes`)."""
+    return figure_bytes(fig, dpi=dpi, tight=True)
 
 
-def interactive_figure(draw, dpi: int = 100, **controls):
+def interactive_figure(draw, dpi: int = DPI, **controls):
     """Widgets that redraw one picture: ``draw(**values)`` returns a matplotlib figure for the controls' values.
 
     The picture is an ``ipywidgets.Image`` whose PNG is replaced at every change (no ``Output`` area:

@@ -1,4 +1,5 @@
-"""Trame views that never reach the network.
+"""Trame views in a notebook: whether a live front end can show them (:func:`live_frontend`), and never
+reaching the network (:func:`offline_trame`).
 
 pyvista's trame backend (``pyvista[jupyter]``) pulls in ``trame-pyvista``, which depends on
 ``trame-vtklocal``. When trame-pyvista launches its Jupyter server it tries ``from trame.widgets import
@@ -13,11 +14,14 @@ trame-pyvista treats exactly as a missing optional package.
 from __future__ import annotations
 
 import logging
+import os
 import sys
+
+from .._log import fast_mode
 
 log = logging.getLogger(__name__)
 
-__all__ = ["BLOCKED_MODULES", "offline_trame"]
+__all__ = ["BLOCKED_MODULES", "live_frontend", "offline_trame"]
 
 #: the modules kept out of the process (``None`` in ``sys.modules`` makes ``import`` raise ImportError)
 BLOCKED_MODULES = ("trame_vtklocal", "trame.widgets.vtklocal", "trame.modules.vtklocal")
@@ -39,3 +43,24 @@ def offline_trame() -> bool:
         else:
             sys.modules[name] = None
     return ok
+
+
+def live_frontend() -> bool:
+    """True when a live JupyterLab front end can show a trame view.
+
+    False in fast mode (``HEARTKIT_FAST=1``: CI, tests), when ``HEARTKIT_STATIC=1``,
+    outside a Jupyter kernel, or when trame / ipywidgets are not importable.
+    """
+    if fast_mode() or os.environ.get("HEARTKIT_STATIC", "0") not in ("", "0"):
+        return False
+    try:
+        from IPython import get_ipython
+
+        ip = get_ipython()
+        if ip is None or type(ip).__name__ != "ZMQInteractiveShell":
+            return False
+        import ipywidgets  # noqa: F401
+        import trame  # noqa: F401
+    except Exception:
+        return False
+    return True

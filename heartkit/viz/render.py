@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .offline import offline_trame
+from .offline import live_frontend, offline_trame
+from .report import image_bytes, save_screenshot
 
 # Off-screen rendering through EGL needs no X server; this also silences VTK's X warning.
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
@@ -153,19 +154,8 @@ def render_meshes(meshes, path=None, views=("anterior", "left", "posterior", "su
         pl.close()
     img = np.asarray(img)[..., :3].astype(np.uint8)
     if path is not None:
-        save_png(path, img)
+        save_screenshot(img, path)
     return img
-
-
-def save_png(path, img: np.ndarray) -> Path:
-    """Write an ``(h, w, 3|4)`` uint8 picture as PNG, atomically."""
-    from PIL import Image
-
-    from ..io import atomic_path
-
-    with atomic_path(path) as tmp:
-        Image.fromarray(np.asarray(img, np.uint8)).save(tmp, format="PNG")
-    return Path(path)
 
 
 def save_render(path, meshes, **kwargs) -> Path:
@@ -177,7 +167,7 @@ def save_render(path, meshes, **kwargs) -> Path:
 def show(mesh_or_plotter, views=("anterior",), **kwargs):
     """Show a mesh (or a ready ``pyvista.Plotter``) in a notebook.
 
-    With a live JupyterLab front end (see :func:`heartkit.viz.explorer.live_frontend`) the view is
+    With a live JupyterLab front end (see :func:`heartkit.viz.offline.live_frontend`) the view is
     interactive (pyvista's trame backend). Otherwise (CI, ``HEARTKIT_FAST=1``, ``HEARTKIT_STATIC=1``,
     plain Python) it is a static picture: an ``IPython.display.Image`` inside IPython, else the
     ``(h, w, 3)`` uint8 array.
@@ -187,8 +177,6 @@ def show(mesh_or_plotter, views=("anterior",), **kwargs):
         views, kwargs: as :func:`structure_plotter` (ignored for a plotter).
     """
     import pyvista as pv
-
-    from .explorer import live_frontend
 
     live = live_frontend()
     if isinstance(mesh_or_plotter, pv.Plotter):
@@ -205,14 +193,9 @@ def show(mesh_or_plotter, views=("anterior",), **kwargs):
         from IPython import get_ipython
 
         if get_ipython() is not None:
-            import io
-
             from IPython.display import Image
-            from PIL import Image as PImage
 
-            buf = io.BytesIO()
-            PImage.fromarray(img).save(buf, format="PNG")
-            return Image(data=buf.getvalue())
+            return Image(data=image_bytes(img))
     except ImportError:
         pass
     return img

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from .render import STRUCTURE_COLORS
+from .report import DPI, save_figure
 
 PLANES = ("axial", "coronal", "sagittal")
 
@@ -176,16 +177,7 @@ def slice_figure(image, labels=None, affine=None, index=None, planes=PLANES, win
     return fig
 
 
-def save_slices(path, image, labels=None, affine=None, dpi: int = 100, **kwargs) -> Path:
-    """:func:`slice_figure` written to a PNG atomically; returns the path (the figure is closed)."""
-    import matplotlib.pyplot as plt
-
-    from ..io import atomic_path
-
-    fig = slice_figure(image, labels, affine, **kwargs)
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=dpi, format="png")
-    finally:
-        plt.close(fig)
-    return Path(path)
+def save_slices(path, image, labels=None, affine=None, dpi: int = DPI, **kwargs) -> Path:
+    """:func:`slice_figure` written to a PNG atomically (:func:`heartkit.viz.report.save_figure`); returns the path
+    (the figure is closed)."""
+    return save_figure(slice_figure(image, labels, affine, **kwargs), path, dpi=dpi)

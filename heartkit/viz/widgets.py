@@ -8,8 +8,6 @@ pick on the 3D view or a reset.
 
 from __future__ import annotations
 
-from .explorer import COLOR_MODES
-
 
 def build_panel(explorer, view):
     """An ``ipywidgets.VBox``: space dropdown, control slider, x/y/z offset sliders, colour buttons, reset, status, view.
@@ -32,7 +30,7 @@ def build_panel(explorer, view):
     start = [float(max(min(v, ex.max_offset), -ex.max_offset)) for v in ex.offset()]
     xyz = [w.FloatSlider(value=v, min=-ex.max_offset, max=ex.max_offset, step=step, description=f"{a} {ex.units}",
                          continuous_update=True, readout_format=".2f", layout=lay) for a, v in zip(axes, start)]
-    color = w.ToggleButtons(options=list(COLOR_MODES), value=ex.color_mode, description="colour")
+    color = w.ToggleButtons(options=list(ex.color_modes), value=ex.color_mode, description="colour")
     reset = w.Button(description="reset", icon="undo", button_style="warning")
     status = w.HTML(value=f"<code>{ex.status()}</code>")
     syncing = {"on": False}

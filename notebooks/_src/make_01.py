@@ -64,6 +64,13 @@ cells = [
 
     The next cell holds the notebook's size knobs: a smaller `SIZE` is quicker and coarser.
     '''),
+    md(r"""
+    ![Seed 3 of the phantom: CT slices with the label overlay, and its ground-truth surfaces in 3D](../docs/course/01_phantom.png)
+
+    Where this notebook sits in the course:
+
+    ![The course pipeline: phantom, template, space, network, training, prediction, metrics, CFD](../docs/course/pipeline.png)
+    """),
     before_you_start('none. Python with numpy and matplotlib is enough; `make install` (see the README) sets up the kit.',
                      'nothing on disk that stays: every phantom is generated in memory from its seed, and the cohort of the last section goes to a temporary folder that is removed.'),
     parameters(PARAMETERS),

@@ -150,6 +150,7 @@ cells = [
     5. see the **wall rings** (`Side_ID`) next to each cap and why the cap losses need them;
     6. exercises, with worked solutions in `solutions/02_building_a_template_solutions.ipynb`.
     """),
+    md('![The template built in this notebook: its seven structures, and its vessel caps coloured one by one](../docs/course/02_template.png)'),
     before_you_start('notebook 01 (the phantom, its label map and its affine).',
                      "a template, its caps files and surfaces in the notebook's scratch folder `WORK`; nothing is cached."),
     parameters(PARAMETERS),

@@ -113,6 +113,7 @@ cells = [
        svMultiPhysics folders;
     7. exercises, with worked solutions in `solutions/08_simulation_meshes_solutions.ipynb`.
     """),
+    md('![The LV simulation template, its faces coloured by ModelFaceID: the wall, the mitral and the aortic cap](../docs/course/08_lv_sim.png)'),
     before_you_start('notebook 07 (a 4D series predicted phase by phase).',
                      'the predicted phases and two simulation meshes in the svMultiPhysics layout under `OUT`; the default space cached as in notebook 05.'),
     parameters(PARAMETERS),

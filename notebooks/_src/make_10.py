@@ -50,6 +50,7 @@ cells = [
     * read the committed study (`results/study/`) and its verdict on each of the paper's findings;
     * run a miniature study yourself with `heartkit.study.run_study` and read its report.
     """),
+    md("![The committed study: best, median and worst CT test subjects, every method's labels on one slice](../docs/course/10_study_cases.png)"),
     before_you_start("notebooks 06 (training) and 07 (the metrics every arm is scored with).",
                      "a miniature study (a few arms, seconds of training each on tiny phantoms) in the scratch "
                      "folder `WORK`; the committed `results/study/` is only read."),
