@@ -29,6 +29,7 @@ __version__ = "0.1.0"
 from . import errors, frames, labels  # noqa: F401
 from ._log import notebook_logging
 from .errors import HeartkitError  # noqa: F401
+from .space.biharmonic import biharmonic_coordinates
 
 notebook_logging()  # in a Jupyter kernel, log messages read as text in the cell, not as stderr
 
@@ -36,7 +37,6 @@ notebook_logging()  # in a Jupyter kernel, log messages read as text in the cell
 def __getattr__(name):
     # Lazy top-level shortcuts so `import heartkit` stays light.
     if name == "biharmonic_coordinates":
-        from .space.biharmonic import biharmonic_coordinates
 
         return biharmonic_coordinates
     raise AttributeError(f"module 'heartkit' has no attribute {name!r}")

@@ -8,6 +8,8 @@ wall motion (``OUT/motion/frame_NNN.vtp``, ``OUT/motion.pvd``, ``OUT/motion/<fac
 from __future__ import annotations
 
 from ..io.output import add_output_flags, refuse_existing
+from ..errors import InputError
+from .pipeline import cfd_mesh
 
 
 def configure(p):
@@ -25,8 +27,6 @@ def configure(p):
 
 
 def run(args) -> int:
-    from ..errors import InputError
-    from .pipeline import cfd_mesh
 
     out = refuse_existing(args.out, args.overwrite)
     if args.frames < 2:

@@ -26,6 +26,11 @@ from .motion import Motion, fit_motion, frame_times, phase_times
 from .snap import cap_planarity, remove_self_intersections, snap_caps
 from .templates import face_ids, face_names, simulation_template
 from .tetmesh import tet_mesh, tet_quality
+from ..io.atomic import atomic_dir
+from ..prediction.predictor import Predictor
+from ..prediction.series import check_series
+from ..space.interpolate import barycentric_matrix
+from .writers import write_layout
 
 log = get_logger(__name__)
 
@@ -108,8 +113,6 @@ class CfdResult:
 
     def write(self, out, overwrite: bool = False) -> Path:
         """Write the svMultiPhysics layout (:mod:`heartkit.cfd.writers`) to ``out`` atomically: complete or absent."""
-        from ..io.atomic import atomic_dir
-        from .writers import write_layout
 
         out = Path(out)
         with atomic_dir(out, overwrite=overwrite) as tmp:
@@ -119,7 +122,6 @@ class CfdResult:
 
 def check_template_frame(template: Template, space, name: str = "--template") -> None:
     """Refuse a template that is not in the deformation space's grid frame (MismatchError naming it)."""
-    from ..space.interpolate import barycentric_matrix
 
     st = space.template
     if template.cube is None:
@@ -255,7 +257,6 @@ def cfd_mesh(source, checkpoint=None, template="lv", frames: int = 50, period: f
     Returns:
         :class:`CfdResult` (``.write(out)`` writes the layout).
     """
-    from ..prediction.series import check_series
 
     tpl = template if isinstance(template, Template) else simulation_template(template)
     if isinstance(source, (list, tuple)):
@@ -271,7 +272,6 @@ def cfd_mesh(source, checkpoint=None, template="lv", frames: int = 50, period: f
         if predictor is None:
             if checkpoint is None:
                 raise InputError("checkpoint: needed to predict the series")
-            from ..prediction.predictor import Predictor
 
             predictor = Predictor.from_checkpoint(checkpoint)
         check_template_frame(tpl, predictor.space, "--template")

@@ -16,6 +16,7 @@ import numpy as np
 from .._log import get_logger
 from ..errors import MeshError
 from ..geometry import face_normals, fit_plane, plane_distance, vertex_neighbors
+from ..geometry import self_intersecting_faces
 
 log = get_logger(__name__)
 
@@ -75,7 +76,6 @@ def remove_self_intersections(vertices, faces, fixed=None, rings: int = 2, round
     Returns:
         ``(V (n, 3) copy, {"before": faces crossing, "after": faces crossing, "touched_faces": faces moved})``.
     """
-    from ..geometry import self_intersecting_faces
 
     V = np.array(vertices, np.float64)
     F = np.asarray(faces, np.int64)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from ..io.output import add_output_flags
+from ..io.atomic import check_output_file
+from .templates import build_simulation_template, write_simulation_template
 
 
 def configure(p):
@@ -13,8 +15,6 @@ def configure(p):
 
 
 def run(args) -> int:
-    from ..io.atomic import check_output_file
-    from .templates import build_simulation_template, write_simulation_template
 
     out = check_output_file(args.out, ".vtp", args.overwrite, "--out")
     t = build_simulation_template(args.kind)

@@ -51,6 +51,10 @@ from ..geometry import (boundary_edges, boundary_loops, check_surface, face_norm
                         self_intersecting_faces, signed_volume, surfaces_mask, to_polydata, triangle_min_angles,
                         vertex_adjacency, vertex_neighbors, vertex_normals)
 
+from ..io.mesh import write_mesh
+from ..template.core import read_template
+from ..template.defaults import default_template
+
 log = get_logger(__name__)
 
 __all__ = ["SIM_KINDS", "FACE_NAMES", "TEMPLATES_DIR", "CutPlane", "build_simulation_template",
@@ -352,7 +356,6 @@ def build_simulation_template(kind: str, base: Template | None = None, spacing_m
     """
     import igl
 
-    from ..template.defaults import default_template
 
     if kind not in SIM_KINDS:
         raise InputError(f"kind: expected one of {SIM_KINDS}, got {kind!r}")
@@ -467,14 +470,12 @@ def sim_polydata(template: Template, frame: str = "grid"):
 
 def write_simulation_template(path, template: Template) -> Path:
     """Write a simulation template ``.vtp`` (grid frame) atomically."""
-    from ..io.mesh import write_mesh
 
     return write_mesh(path, sim_polydata(template, "grid"))
 
 
 def simulation_template(kind_or_path) -> Template:
     """The committed ``lv`` / ``lh`` simulation template (``templates/<kind>_sim.vtp``) or one read from a path."""
-    from ..template.core import read_template
 
     s = str(kind_or_path)
     if s in SIM_KINDS:

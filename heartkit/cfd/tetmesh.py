@@ -12,6 +12,7 @@ import numpy as np
 
 from .._log import get_logger
 from ..geometry import tet_volumes
+from ..space.tets import tetrahedralize
 
 log = get_logger(__name__)
 
@@ -36,7 +37,6 @@ def tet_mesh(vertices, faces, edge_mm: float, quality: float = 1.5, name: str = 
         MeshError: an open or non-manifold surface, TetGen fails or moves the surface
             (:func:`heartkit.space.tets.tetrahedralize`, the kit's one TetGen call).
     """
-    from ..space.tets import tetrahedralize
 
     return tetrahedralize(vertices, faces, max_volume=max_volume_for_edge(edge_mm), quality=quality, name=name)
 

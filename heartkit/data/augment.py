@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.jsonable import config_from_dict
+from .preprocess import cube_grid_points
 
 __all__ = [
     "AugmentConfig",
@@ -242,7 +243,6 @@ class Augmentation:
         Axis-aligned maps (the crop) keep the grid a tensor product, so an elastic
         warp met next is evaluated separably instead of point by point.
         """
-        from .preprocess import cube_grid_points
 
         axes = [np.linspace(-1.0, 1.0, int(size))] * 3
         rest = list(reversed(self.maps))

@@ -34,6 +34,10 @@ from .augment import AugmentConfig, augmentation_rng, sample_augmentation
 from .preprocess import (BACKGROUND, check_modality, cube_grid_points, grid_to_voxel_coords, guess_modality,
                          normalize_intensity, points_to_grid, sample_at)
 from .surfaces import label_volumes, read_truth, subsample, truth_from_labels, truth_volumes
+from ..io.atomic import atomic_path
+from ..io.mesh import read_mesh
+from ..io.nifti import read_nifti
+from ..labels import normalize_labels
 
 log = get_logger(__name__)
 
@@ -167,8 +171,6 @@ class CaseDataset(torch.utils.data.Dataset):
         return rec
 
     def _read_case(self, c: CaseFiles) -> dict:
-        from ..io.nifti import read_nifti
-        from ..labels import normalize_labels
 
         image, affine = read_nifti(c.image, ndim=3)
         modality = self.modality or _subject_modality(c.subject)
@@ -189,7 +191,6 @@ class CaseDataset(torch.utils.data.Dataset):
                 raise FileFormatError(str(e)) from None
         volumes = np.full(8, np.nan)
         if c.truth is not None:
-            from ..io.mesh import read_mesh
 
             truth = read_mesh(c.truth)  # read once for the points and the volumes
             pts, nrm, reg = read_truth(c.truth, mesh=truth)
@@ -207,7 +208,6 @@ class CaseDataset(torch.utils.data.Dataset):
 
     @staticmethod
     def _write_cache(path: Path, rec: dict) -> None:
-        from ..io.atomic import atomic_path
 
         arrays = {k: rec[k] for k in ("image", "affine", "points", "normals", "region", "volumes")}
         if rec["labels"] is not None:

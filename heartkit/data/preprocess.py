@@ -12,6 +12,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..frames import Cube, world_to_grid
+from ..frames import check_affine
 
 __all__ = [
     "CT_WINDOW",
@@ -104,7 +105,6 @@ def grid_to_voxel_coords(grid_points, cube: Cube, affine) -> np.ndarray:
     Returns:
         ``(3, n)`` float64 voxel coordinates (the layout ``map_coordinates`` takes).
     """
-    from ..frames import check_affine
 
     A = check_affine(affine)
     Ainv = np.linalg.inv(A[:3, :3])

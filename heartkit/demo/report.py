@@ -12,6 +12,12 @@ from ..io.layout import IMAGE, LABEL, TRUTH, case_folders
 from ..metrics import mesh_labels
 from ..viz.report import fmt_num, md_image, md_table
 from .plan import NAMES, STATIC_TEST, DemoPlan
+from ..frames import reorient
+from ..io.mesh import read_mesh
+from ..io.nifti import read_nifti
+from ..metrics.evaluate import summary_table
+from ..viz.contours import save_contours
+from ..viz.render import save_render
 
 log = get_logger(__name__)
 
@@ -103,11 +109,6 @@ def motion_section(out: Path, motion: dict | None) -> str:
 
 def figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space, block: int = 3) -> dict:
     """Slice overlays of predicted contours and 3D renders (prediction beside truth) for one CT and one MR case."""
-    from ..frames import reorient
-    from ..io.mesh import read_mesh
-    from ..io.nifti import read_nifti
-    from ..viz.contours import save_contours
-    from ..viz.render import save_render
 
     figs = {}
     if (run_dir / "loss_curve.png").exists():
@@ -135,7 +136,6 @@ def figures(cohorts: dict, pred_dir: Path, fig_dir: Path, run_dir: Path, space, 
 
 
 def report_md(out: Path, m: dict, ev: dict, figs: dict, plan: DemoPlan, summary: dict) -> str:
-    from ..metrics.evaluate import summary_table
 
     L = ["# heartkit demo report", "",
          f"Synthetic whole-heart phantoms at {plan.size}^3; trained {m['train_steps']} steps / {m['train_epochs']} epochs "

@@ -15,12 +15,16 @@ from .report import ceiling_section, metrics_json, motion_json, motion_section, 
 from .stages import (demo_space, evaluate_ceiling, evaluate_motion, evaluate_roi, evaluate_static, make_cohorts,
                      predict_tests, template_reference, train_model)
 
+from ..io.atomic import atomic_write_bytes, atomic_write_json
+from ..phantom.preview import preview
+from ..prediction import Predictor
+from ..training.export import export_run
+
 log = get_logger(__name__)
 
 
 def run_demo(out="runs/demo", plan: DemoPlan | None = None, fresh: bool = False, export=None) -> dict:
     """Run the whole demo; returns the metrics dict also written to ``out/metrics.json``."""
-    from ..io.atomic import atomic_write_bytes, atomic_write_json
 
     t0 = time.perf_counter()
     plan = plan or (DemoPlan.fast() if fast_mode() else DemoPlan.default())
@@ -33,7 +37,6 @@ def run_demo(out="runs/demo", plan: DemoPlan | None = None, fresh: bool = False,
     data_done = all((out / "data" / k / MANIFEST).exists() for k in SPLITS if getattr(plan, k) > 0)
     reused = (["data"] if data_done else []) + (["training"] if (out / "train" / "summary.json").exists() else [])
     cohorts = make_cohorts(plan, out / "data")
-    from ..phantom.preview import preview
 
     first = case_folders(cohorts["test_ct"])[0] if "test_ct" in cohorts else None
     preview(out / "figures", subject=first, prefix="phantom")
@@ -102,8 +105,6 @@ def export_pretrained(out: Path, dest: Path, m: dict) -> Path:
     then writes the folder with :func:`heartkit.training.export.export_run` (report and figures
     included; ``README.md`` and ``localiser.pt`` already there are kept).
     """
-    from ..prediction import Predictor
-    from ..training.export import export_run
 
     pred = Predictor.from_checkpoint(out / "train" / "best.pt", space=out / "space.npz")
     cases = [c for sub in ("ct", "mr") for c in sorted((DATA_SYNTHETIC / sub).glob("case_*"))]

@@ -11,6 +11,20 @@ from .._log import get_logger, progress
 from ..io.layout import IMAGE, MANIFEST, TRUTH, case_folders, phase_name, series_folders
 from ..metrics import evaluate_case, evaluate_dirs, summary_dict, write_results
 from .plan import ROI_SEED_OFFSET, SPLITS, STATIC_TEST, VAL_SPLITS, DemoPlan
+from ..frames import Cube
+from ..frames import voxel_to_world
+from ..metrics import evaluate_series_dirs, summarize_series, write_motion
+from ..metrics.caps import cap_coplanarity, cap_wall_orthogonality
+from ..metrics.ceiling import space_ceiling
+from ..phantom import generate_subject
+from ..phantom.cohort import write_cohort
+from ..phantom.params import random_phase
+from ..prediction import Predictor
+from ..space import DeformationSpace
+from ..space.defaults import default_space
+from ..template.defaults import default_template
+from ..training import train
+from ..viz.slices import save_slices
 
 log = get_logger(__name__)
 
@@ -22,7 +36,6 @@ def make_cohorts(plan: DemoPlan, data: Path) -> dict[str, Path]:
     so training, validation and test cover the whole cycle; the 4D splits are 10-phase
     (test) and 4-phase (validation) series.
     """
-    from ..phantom.cohort import write_cohort
 
     out = {}
     for name, (modality, offset, crop, is4d) in SPLITS.items():
@@ -43,9 +56,6 @@ def make_cohorts(plan: DemoPlan, data: Path) -> dict[str, Path]:
 
 def demo_space(out: Path):
     """The default whole-heart template's deformation space, saved with the run (``out/space.npz``)."""
-    from ..space import DeformationSpace
-    from ..space.defaults import default_space
-    from ..template.defaults import default_template
 
     path = out / "space.npz"
     tmpl = default_template("wh")
@@ -93,7 +103,6 @@ def training_config(plan: DemoPlan, cohorts: dict, space_path: Path, minutes: fl
 
 
 def train_model(plan: DemoPlan, cohorts: dict, space_path: Path, run_dir: Path, minutes: float) -> dict:
-    from ..training import train
 
     cfg = training_config(plan, cohorts, space_path, minutes)
     resume = (run_dir / "last.pt").exists()
@@ -102,7 +111,6 @@ def train_model(plan: DemoPlan, cohorts: dict, space_path: Path, run_dir: Path, 
 
 def predict_tests(plan: DemoPlan, cohorts: dict, run_dir: Path, space, pred_dir: Path) -> dict:
     """Predict every test case; returns ``{split: [seconds per volume]}``."""
-    from ..prediction import Predictor
 
     pred = Predictor.from_checkpoint(run_dir / "best.pt", space=space, fit=plan.fit)
     times = {}
@@ -135,10 +143,6 @@ def evaluate_roi(plan: DemoPlan, checkpoint: Path, space, fig_dir: Path) -> dict
     the last block's S for each, the drop in points, and the localiser's centre error against the
     labelled heart's centroid (mm) and its time.
     """
-    from ..frames import voxel_to_world
-    from ..phantom import generate_subject
-    from ..phantom.params import random_phase
-    from ..prediction import Predictor
 
     if plan.test_roi <= 0:
         return None
@@ -164,8 +168,6 @@ def evaluate_roi(plan: DemoPlan, checkpoint: Path, space, fig_dir: Path) -> dict
             row[f"localise_seconds_{key}"] = float(info["heart"]["seconds"])
             row[f"read_{key}"] = info["read"]
             if i == 0 and key == "wide":
-                from ..frames import Cube
-                from ..viz.slices import save_slices
 
                 c = Cube.from_dict(info["cube"])
                 half = c.extent / 2.0 + c.spacing / 2.0
@@ -204,7 +206,6 @@ def evaluate_static(cohorts: dict, pred_dir: Path, eval_dir: Path, plan: DemoPla
 def evaluate_motion(cohorts: dict, pred_dir: Path, eval_dir: Path, block: int = -1) -> dict | None:
     """Volumes over the cycle on the held-out 4D series (``block``'s S): per-phase chamber volumes, EF error,
     figures (under ``eval_dir/test_4d``, or ``test_4d_block{block}`` for another block than the last)."""
-    from ..metrics import evaluate_series_dirs, summarize_series, write_motion
 
     if "test_4d" not in cohorts:
         return None
@@ -216,7 +217,6 @@ def evaluate_motion(cohorts: dict, pred_dir: Path, eval_dir: Path, block: int = 
 def evaluate_ceiling(cohorts: dict, space) -> dict | None:
     """The space's ceiling on the validation split: handles fitted to the truth, scored like predictions
     (:func:`heartkit.metrics.ceiling.space_ceiling`; each schedule of the space's handle sets, coarse first)."""
-    from ..metrics.ceiling import space_ceiling
 
     cases = [c for split in ("val_ct", "val_mr") if split in cohorts
              for c in case_folders(cohorts[split], TRUTH)]
@@ -230,7 +230,6 @@ def evaluate_ceiling(cohorts: dict, space) -> dict | None:
 
 def template_reference(space) -> dict:
     """The template's own cap coplanarity / cap-wall orthogonality (world mm), for comparison."""
-    from ..metrics.caps import cap_coplanarity, cap_wall_orthogonality
 
     t = space.template
     V = t.world_vertices()

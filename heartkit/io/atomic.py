@@ -15,6 +15,8 @@ import tempfile
 from pathlib import Path
 
 from .jsonable import json_default, json_safe  # noqa: F401  (json_safe: also heartkit.io.atomic.json_safe)
+from ..errors import InputError, OutputExistsError
+from ..errors import OutputExistsError
 
 
 def check_output_file(path, suffix: str, overwrite: bool = False, name: str = "--out") -> Path:
@@ -30,7 +32,6 @@ def check_output_file(path, suffix: str, overwrite: bool = False, name: str = "-
     Raises:
         InputError: wrong suffix.  OutputExistsError: exists and not ``overwrite``.
     """
-    from ..errors import InputError, OutputExistsError
 
     out = Path(path)
     if out.suffix != suffix:
@@ -92,7 +93,6 @@ def atomic_dir(path, overwrite: bool = False):
         path: the final folder.
         overwrite: replace an existing ``path`` (else :class:`~heartkit.errors.OutputExistsError`).
     """
-    from ..errors import OutputExistsError
 
     path = Path(path)
     if path.exists() and not overwrite:

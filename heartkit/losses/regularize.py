@@ -14,6 +14,7 @@ import torch
 from ..errors import InputError
 from .topology import MeshTopology
 from .total import LossConfig, total_loss
+from ..nn.graph import mesh_edges
 
 __all__ = ["laplacian_loss", "edge_length_loss", "vertex_gcn_loss",
            "DEFAULT_LAPLACIAN_WEIGHT", "DEFAULT_EDGE_WEIGHT"]
@@ -149,7 +150,6 @@ def vertex_gcn_loss(loss_cfg: dict, space, device, laplacian_weight: float = DEF
         ``reg/laplacian`` and ``reg/edge`` (their weighted contributions summed over the blocks) and
         ``total`` (updated).
     """
-    from ..nn.graph import mesh_edges
 
     if not isinstance(loss_cfg, dict):
         raise InputError(f"loss_cfg: expected a dict of LossConfig fields, got {type(loss_cfg).__name__}")

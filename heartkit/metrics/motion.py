@@ -45,6 +45,10 @@ from ..labels import LABELS
 from ..viz.report import LINE_COLORS, new_figure, save_figure
 from .case_files import Layout
 from .volume import structure_volumes_ml
+from ..io.atomic import atomic_write_bytes, atomic_write_json, json_safe
+from ..io.nifti import read_nifti
+from ..labels import normalize_labels
+from .surface import as_surface
 
 log = get_logger(__name__)
 
@@ -70,7 +74,6 @@ def mesh_volumes_ml(mesh, structures=CHAMBERS) -> dict[str, float]:
     Returns:
         ``{name: mL}``; ``nan`` for a structure the mesh does not have.
     """
-    from .surface import as_surface
 
     s = as_surface(mesh, "mesh")
     vols = structure_volumes_ml(s.vertices, s.faces, s.face_region)
@@ -87,8 +90,6 @@ def _read_json(path: Path):
 
 
 def _label_volumes(path: Path, structures) -> dict[str, float]:
-    from ..io.nifti import read_nifti
-    from ..labels import normalize_labels
 
     lab, aff = read_nifti(path)
     lab = normalize_labels(lab, str(path))
@@ -375,7 +376,6 @@ def write_motion(results, out_dir) -> list[Path]:
     Returns:
         the written paths.
     """
-    from ..io.atomic import atomic_write_bytes, atomic_write_json, json_safe
 
     results = list(results)
     summary = summarize_series(results)

@@ -16,6 +16,8 @@ import numpy as np
 from ..errors import FileFormatError, InputError, MeshError, MismatchError
 from ..geometry import check_mesh, mask_isosurface, polydata_faces, region_ids, remove_unreferenced
 from ..labels import STRUCTURES
+from ..io.mesh import read_mesh
+from ..labels import LABELS
 
 __all__ = ["Surface", "as_surface", "check_mesh", "face_labels", "surface_from_labels", "read_surface"]
 
@@ -118,7 +120,6 @@ def from_polydata(mesh, source: str = "mesh") -> Surface:
 
 def read_surface(path) -> Surface:
     """Read a ``.vtp`` (or any pyvista-readable surface) in world mm as a :class:`Surface`."""
-    from ..io.mesh import read_mesh
 
     return from_polydata(read_mesh(path), source=str(path))
 
@@ -181,7 +182,6 @@ def structure_names(structures=None) -> dict[int, str]:
         return dict(STRUCTURES)
     if isinstance(structures, dict):
         return {int(k): str(v) for k, v in structures.items()}
-    from ..labels import LABELS
 
     out = {}
     for s in structures:

@@ -17,6 +17,7 @@ from .config import ModelConfig
 from .decoder import SegmentationDecoder
 from .encoder import Encoder
 from .fourier import FourierFeatures
+from .graph import csr
 
 __all__ = ["n_params", "part_counts", "graph_operator", "build_trunk", "check_image", "encode"]
 
@@ -34,7 +35,6 @@ def part_counts(model) -> dict:
 
 def graph_operator(model, n: int) -> torch.Tensor:
     """The network's Chebyshev operator ``L~`` (sparse CSR ``[n, n]`` float32) from its ``Lt_crow/col/val`` buffers."""
-    from .graph import csr
 
     return csr(model.Lt_crow, model.Lt_col, model.Lt_val, (n, n))
 

@@ -32,6 +32,7 @@ from .config import ModelConfig
 from .device import default_device
 from .graph import lattice_edges, scaled_laplacian_from_edges
 from .timing import null_timer
+from ..space.ffd import FreeFormDeformation
 
 __all__ = ["FFDNet", "ffd_model_fn", "FFD_CHECKPOINT_KIND"]
 
@@ -89,7 +90,6 @@ class FFDNet(nn.Module):
                  self.W_ffd.numel() * 4 / 1e6, self.device)
 
     def _install_space(self, space):
-        from ..space.ffd import FreeFormDeformation
 
         for attr in ("template", "hash"):
             if not hasattr(space, attr):

@@ -20,6 +20,7 @@ from .config import ModelConfig
 from .device import default_device
 from .graph import scaled_laplacian
 from .timing import null_timer
+from ..space.defaults import space_recipe
 
 __all__ = ["HeartDeformNet", "CHECKPOINT_KIND"]
 
@@ -229,7 +230,6 @@ class HeartDeformNet(nn.Module):
         :func:`heartkit.space.defaults.space_recipe`) lets ``Predictor.from_checkpoint``
         rebuild the space on a machine that does not have it.
         """
-        from ..space.defaults import space_recipe
 
         payload = {
             "kind": self.checkpoint_kind,

@@ -13,6 +13,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry import face_area_vectors, farthest_points
+from ..frames import Cube
+from ..space.container import DeformationSpace
+from ..space.surface import surface_biharmonic_coordinates
+from ..template.core import Template
 
 __all__ = ["icosphere", "capped_cylinder", "toy_template", "toy_space"]
 
@@ -90,8 +94,6 @@ def toy_template(sphere_subdivisions: int = 2, n_around: int = 16, n_rings: int 
     The sphere (region 3, radius 0.3) sits at ``(0, -0.3, 0)``; the cylinder
     (region 6, radius 0.15, length 0.6 along i) at ``(0, 0.35, 0)``.
     """
-    from ..frames import Cube
-    from ..template.core import Template
 
     Vs, Fs = icosphere(sphere_subdivisions)
     Vs = Vs * 0.3 + np.array([0.0, -0.3, 0.0])
@@ -116,8 +118,6 @@ def toy_space(template=None, counts=(8, 8, 24)):
     Handles: Euclidean farthest points per count; W: the surface variant of biharmonic
     coordinates (:func:`heartkit.space.surface.surface_biharmonic_coordinates`, no tet mesh).
     """
-    from ..space.container import DeformationSpace
-    from ..space.surface import surface_biharmonic_coordinates
 
     t = toy_template() if template is None else template
     handles, weights = {}, {}

@@ -21,12 +21,12 @@ Main entry points::
 
 from .params import FOV_MM, MAX_SIZE, MIN_SIZE, MODALITIES, VARIANTS
 from .subject import Subject, generate_labels, generate_subject, reference_subject
+from . import cohort
 
 
 def __getattr__(name):
     # heavier pieces load on first use
     if name in ("write_cohort", "write_series", "write_subject_folder"):
-        from . import cohort
 
         return getattr(cohort, name)
     raise AttributeError(f"module 'heartkit.phantom' has no attribute {name!r}")

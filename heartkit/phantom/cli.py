@@ -14,6 +14,8 @@ import argparse
 
 from ..io.layout import MANIFEST
 from ..io.output import add_output_flags
+from ..errors import InputError
+from .cohort import write_cohort
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -41,9 +43,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     import json
 
-    from .cohort import write_cohort
 
-    from ..errors import InputError
 
     phase = args.phase
     if phase is not None and phase != "random":

@@ -28,6 +28,10 @@ from ..io.layout import MANIFEST, SUBJECT, phase_name
 from . import params as P
 from .crop import check_crop
 from .subject import generate_subject
+from .. import __version__
+from .motion import check_phase
+from .subject import MAX_FOV_MM
+from .subject import _check_spacing
 
 log = get_logger(__name__)
 
@@ -149,11 +153,9 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
     if phase is not None and phases is not None:
         raise InputError("phase: give either phases (a 4D series) or phase (one phase per subject), not both")
     if phase is not None and phase != "random":
-        from .motion import check_phase
 
         phase = check_phase(phase)
     if spacing is not None:
-        from .subject import _check_spacing
 
         spacing = _check_spacing(spacing, size)
     out = Path(out)
@@ -169,7 +171,6 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
     if fov_mm is not None:
         if spacing is not None:
             raise InputError("fov_mm: cannot be combined with spacing (the field of view sets the spacing)")
-        from .subject import MAX_FOV_MM
 
         try:
             fov_mm = float(fov_mm)
@@ -179,7 +180,6 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
             raise InputError(f"fov_mm: must be between 100 and {MAX_FOV_MM:g} mm, got {fov_mm:g}")
         options["fov_mm"] = fov_mm
     command = cohort_command(out, n, size, modality, seed, phases, crop, variant, spacing, phase, fov_mm)
-    from .. import __version__
 
     manifest = {
         "command": command,

@@ -6,6 +6,10 @@ from pathlib import Path
 
 from .._log import get_logger
 from ..io.layout import IMAGE, LABEL, SUBJECT, TRUTH
+from ..errors import MissingFileError
+from ..io import read_mesh, read_nifti
+from ..viz import save_render, save_slices
+from .subject import Subject, generate_subject
 
 log = get_logger(__name__)
 
@@ -16,8 +20,6 @@ def _load_folder(folder: Path):
     """(image, labels, affine, truth mesh, modality) of a subject folder."""
     import json
 
-    from ..errors import MissingFileError
-    from ..io import read_mesh, read_nifti
 
     if not (folder / IMAGE).exists():
         raise MissingFileError(f"{folder}: no {IMAGE} (not a subject folder)")
@@ -41,8 +43,6 @@ def preview(out_dir, subject=None, seed: int = 0, size: int = 64, modality: str 
     Returns:
         ``{"slices": Path, "render": Path}``.
     """
-    from ..viz import save_render, save_slices
-    from .subject import Subject, generate_subject
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -30,6 +30,9 @@ from ..labels import STRUCTURES
 from . import anatomy, compose, crop as crop_mod, image as image_mod, params as P, scanner as scanner_mod, torso
 from .motion import check_phase
 from .warp import Pose
+from .. import __version__
+from ..io import atomic_dir
+from ..io import atomic_write_json, write_mesh, write_nifti
 
 log = get_logger(__name__)
 
@@ -96,7 +99,6 @@ class Subject:
 
     def meta(self) -> dict:
         """The JSON-able description written to ``subject.json``."""
-        from .. import __version__
 
         return {
             "heartkit_version": __version__,
@@ -121,7 +123,6 @@ class Subject:
 
         Each file is written atomically; use :meth:`save` (or a cohort) for an all-or-nothing folder.
         """
-        from ..io import atomic_write_json, write_mesh, write_nifti
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -133,7 +134,6 @@ class Subject:
 
     def save(self, folder, overwrite: bool = False) -> Path:
         """Write the subject folder atomically (refuses an existing folder unless ``overwrite``)."""
-        from ..io import atomic_dir
 
         with atomic_dir(folder, overwrite=overwrite) as tmp:
             self.write(tmp)

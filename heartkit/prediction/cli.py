@@ -17,6 +17,14 @@ from ..io.layout import IMAGE, phase_folders, phase_name
 from ..io.nifti import read_nifti_header
 from ..io.output import add_output_flags
 from .predictor import FIT_MODES
+from ..frames import Cube, world_to_voxel
+from ..io.atomic import atomic_dir, atomic_write_bytes
+from ..io.nifti import read_nifti
+from ..prediction.series import check_series
+from ..roi import parse_roi
+from ..template.core import read_template
+from ..viz.slices import save_slices
+from .predictor import Predictor, volume_table
 
 
 def configure(p):
@@ -75,10 +83,6 @@ def path_of(cases, name):
 
 def _roi_figure(path, source, prediction) -> None:
     """``roi.png``: slices through the cube the model read, the heart's box and that cube drawn (world mm)."""
-    from ..frames import Cube, world_to_voxel
-    from ..io.nifti import read_nifti
-    from ..prediction.series import check_series
-    from ..viz.slices import save_slices
 
     info = prediction.extra.get("roi") or {}
     source = Path(source)
@@ -100,11 +104,7 @@ def _roi_figure(path, source, prediction) -> None:
 
 
 def run(args) -> int:
-    from ..io.atomic import atomic_dir, atomic_write_bytes
-    from ..template.core import read_template
-    from .predictor import Predictor, volume_table
 
-    from ..roi import parse_roi
 
     roi = parse_roi(args.roi)
     cases = _cases(args.inputs)

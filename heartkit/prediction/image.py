@@ -10,6 +10,7 @@ import numpy as np
 from ..errors import InputError
 from ..frames import Cube
 from ..io.layout import SUBJECT
+from ..data.preprocess import BACKGROUND, guess_modality, normalize_intensity, sample_volume
 
 
 @dataclass
@@ -51,7 +52,6 @@ def prepare_array(image, affine, size: int, modality: str | None = None, name: s
     """
     import torch
 
-    from ..data.preprocess import BACKGROUND, guess_modality, normalize_intensity, sample_volume
 
     a = np.asarray(image)
     if a.ndim != 3:

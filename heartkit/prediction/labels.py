@@ -19,6 +19,7 @@ from ..errors import InputError
 from ..frames import Cube
 from ..geometry import label_surfaces, to_polydata, voxel_count_volumes
 from ..labels import STRUCTURES
+from ..metrics.surface import surface_from_labels
 
 log = get_logger(__name__)
 
@@ -105,7 +106,6 @@ def labels_to_mesh(labels, cube, smooth: bool = False):
     Raises:
         InputError: bad labels, or no structure present (nothing to mesh).
     """
-    from ..metrics.surface import surface_from_labels
 
     cube = _as_cube(cube)
     lab = _check_labels(labels, cube)

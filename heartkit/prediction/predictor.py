@@ -20,6 +20,18 @@ from ..space.lookup import find_space
 from ..space.targets import label_targets, probability_targets
 from .image import PreparedImage, prepare_array, read_modality
 from .meshes import to_world_mesh
+from .._log import progress
+from ..data.preprocess import guess_modality
+from ..frames import grid_to_world
+from ..io import atomic_write_json
+from ..io.mesh import write_mesh
+from ..io.nifti import read_nifti
+from ..metrics.volume import structure_volumes_ml
+from ..nn.checkpoint import read_checkpoint
+from ..nn.model import HeartDeformNet
+from ..roi import load_localiser
+from ..roi.locate import FULL_MAX_MM, FULL_MIN_MM, ROI_EXTENT_MM, check_box, locate_heart, roi_cube
+from .series import check_series
 
 log = get_logger(__name__)
 
@@ -70,8 +82,6 @@ class Prediction:
         A swapped template adds ``mesh_onto_block{b}.vtp``; the region the model read (``extra["roi"]``)
         goes to ``roi.json``. Returns the written paths.
         """
-        from ..io import atomic_write_json
-        from ..io.mesh import write_mesh
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -104,7 +114,6 @@ REPO_LOCALISER = Path(__file__).resolve().parents[2] / "pretrained" / "localiser
 
 def _find_localiser(localiser, checkpoint: Path):
     """A :class:`heartkit.roi.Localiser` for ``Predictor.from_checkpoint`` (see there), or None."""
-    from ..roi import load_localiser
 
     if localiser is None:
         return None
@@ -184,8 +193,6 @@ class Predictor:
             fit: ``"auto"``, ``"none"``, ``"labels"`` or ``"probabilities"`` (see :class:`Predictor`).
         """
         fit = check_fit_mode(fit)
-        from ..nn.model import HeartDeformNet
-        from ..nn.checkpoint import read_checkpoint
 
         checkpoint = Path(checkpoint)
         try:
@@ -233,7 +240,6 @@ class Predictor:
             ``(cube, info)``; ``info`` holds ``"mode"``, ``"cube"`` and, with ``auto``, the localiser's
             ``"heart"`` (:meth:`heartkit.roi.HeartRegion.to_dict`).
         """
-        from ..roi.locate import FULL_MAX_MM, FULL_MIN_MM, ROI_EXTENT_MM, check_box, locate_heart, roi_cube
 
         a = np.asarray(image)
         full = Cube.for_image(a.shape, affine, self.size)
@@ -336,7 +342,6 @@ class Predictor:
         Returns:
             :class:`Prediction` (meshes in the image's world mm); ``extra["roi"]`` says what was read.
         """
-        from ..data.preprocess import guess_modality
 
         t0 = time.perf_counter()
         a = np.asarray(image)
@@ -352,7 +357,6 @@ class Predictor:
     def predict_file(self, path, modality: str | None = None, onto: Template | None = None, onto_weights=None,
                      roi="auto") -> Prediction:
         """Predict meshes for a 3D NIfTI file (modality from a neighbouring subject.json, else guessed)."""
-        from ..io.nifti import read_nifti
 
         data, affine = read_nifti(path, ndim=3, dtype=np.float32)
         return self.predict_array(data, affine, modality or read_modality(path), str(path), onto, onto_weights, roi)
@@ -368,10 +372,6 @@ class Predictor:
         phase on one voxel grid, at least two phases; a 3D file is one phase), so a bad
         series fails before any phase is predicted.
         """
-        from .._log import progress
-        from ..data.preprocess import guess_modality
-        from ..io.nifti import read_nifti
-        from .series import check_series
 
         source = Path(source)
         info = check_series(source)
@@ -398,9 +398,6 @@ def volume_table(predictions: list[Prediction], block: int = -1, kind: str = "S"
 
     Returns rows ``{"phase": t, "<name>": mL, ...}`` with structure names from :mod:`heartkit.labels`.
     """
-    from ..frames import grid_to_world
-    from ..labels import STRUCTURES
-    from ..metrics.volume import structure_volumes_ml
 
     rows = []
     for t, p in enumerate(predictions):

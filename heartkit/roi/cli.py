@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from ..io.atomic import check_output_file
 from ..io.output import add_output_flags
+from .train import train_localiser
 
 
 def configure(p) -> None:
@@ -22,7 +23,6 @@ def configure(p) -> None:
 
 
 def run(args) -> int:
-    from .train import train_localiser
 
     out = check_output_file(args.out, ".pt", args.overwrite)
     meta = train_localiser(out, n=args.n, seed=args.seed, minutes=args.minutes, max_steps=args.max_steps,

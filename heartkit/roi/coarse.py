@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..frames import Cube
+from ..data.preprocess import sample_volume
 
 __all__ = ["COARSE_SIZE", "coarse_cube", "coarse_volume"]
 
@@ -41,7 +42,6 @@ def coarse_volume(volume, affine, cube: Cube, order: int = 1, cval: float = -1.0
     Returns:
         ``[N, N, N]`` float32 on ``cube``'s array ``[i, j, k]``.
     """
-    from ..data.preprocess import sample_volume
 
     v = np.asarray(volume, np.float32)
     A = np.asarray(affine, np.float64)

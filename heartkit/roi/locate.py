@@ -11,6 +11,8 @@ from .._log import get_logger
 from ..errors import InputError
 from ..frames import Cube, voxel_to_world
 from .coarse import coarse_cube, coarse_volume
+from ..data.preprocess import normalize_intensity
+from ..nn.single import single_forward
 
 log = get_logger(__name__)
 
@@ -110,13 +112,11 @@ def locate_heart(localiser, image, affine, modality: str, name: str = "image") -
     """
     import torch
 
-    from ..data.preprocess import normalize_intensity
 
     t0 = time.perf_counter()
     a = np.asarray(image)
     cube = coarse_cube(a.shape, affine, localiser.size)
     x = coarse_volume(normalize_intensity(a, modality, name=name), affine, cube)
-    from ..nn.single import single_forward
 
     # one thread: in the middle of numpy work, waking a second thread for these small convolutions costs
     # more than it gains (0.13 against 0.19 s a volume end to end on 2 cores, benchmarks/inference.py)

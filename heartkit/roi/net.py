@@ -9,6 +9,8 @@ from torch import nn
 
 from ..errors import FileFormatError
 from .coarse import COARSE_SIZE
+from ..frames import Cube
+from ..nn.checkpoint import read_torch_file
 
 __all__ = ["Localiser", "load_localiser", "LOCALISER_FORMAT"]
 
@@ -85,7 +87,6 @@ class Localiser(nn.Module):
     @staticmethod
     def output_cube(cube):
         """The cube of the output voxels (2x average pooling of ``cube``: same centre, half the voxels)."""
-        from ..frames import Cube
 
         n = cube.size // 2
         return Cube(cube.center, cube.spacing * 2 * (n - 1), n)
@@ -100,7 +101,6 @@ def load_localiser(path) -> tuple[Localiser, dict]:
     Raises:
         MissingFileError, FileFormatError naming the file.
     """
-    from ..nn.checkpoint import read_torch_file
 
     path = Path(path)
     ck = read_torch_file(path, "localiser file")

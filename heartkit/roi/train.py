@@ -20,6 +20,12 @@ from .._log import get_logger, progress
 from ..errors import InputError
 from .coarse import COARSE_SIZE, coarse_cube, coarse_volume
 from .net import LOCALISER_FORMAT, Localiser
+from ..data.preprocess import normalize_intensity
+from ..frames import voxel_to_world
+from ..io.atomic import atomic_path
+from ..phantom import generate_subject
+from ..phantom.params import random_phase
+from .locate import heart_region
 
 log = get_logger(__name__)
 
@@ -34,10 +40,6 @@ RENDER_SIZE = 80
 def localiser_sample(seed: int, size: int = COARSE_SIZE, render: int = RENDER_SIZE) -> dict:
     """One training subject: ``{"x": [N,N,N] float16 input, "y": [N,N,N] float16 heart fraction, "center": (3,)
     world mm centroid of the heart, "fov_mm", "modality"}``."""
-    from ..data.preprocess import normalize_intensity
-    from ..frames import voxel_to_world
-    from ..phantom import generate_subject
-    from ..phantom.params import random_phase
 
     rng = np.random.default_rng([int(seed), 0x10C])
     fov = float(rng.uniform(*FOV_RANGE_MM))
@@ -61,7 +63,6 @@ def _sample(args):
 def _evaluate(model, samples) -> dict:
     import torch
 
-    from .locate import heart_region
 
     errs, dice = [], []
     model.eval()
@@ -96,7 +97,6 @@ def train_localiser(out, n: int = 200, seed: int = 900000, minutes: float = 6.0,
     """
     import torch
 
-    from ..io.atomic import atomic_path
 
     if int(n) < 10:
         raise InputError(f"n: the localiser needs at least 10 subjects, got {n}")

@@ -39,6 +39,7 @@ import numpy as np
 from ..errors import InputError, MeshError
 from ..geometry import tet_volumes
 from .._log import get_logger
+from .cholesky import SparseCholesky
 
 log = get_logger(__name__)
 
@@ -273,7 +274,6 @@ def biharmonic_coordinates(vertices, tets, handles, k: int = 2, solver: str = "h
         lu = sla.splu(Aff.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
         X = lu.solve(rhs)
     else:
-        from .cholesky import SparseCholesky
 
         try:
             X = _cholespy_solve(Aff, rhs) if solver == "cholespy" else SparseCholesky(Aff, V[fi]).solve(rhs)

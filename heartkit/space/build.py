@@ -39,6 +39,12 @@ import numpy as np
 from ..errors import InputError
 from .._log import get_logger
 from .container import DeformationSpace
+from ..template.core import read_template
+from .biharmonic import biharmonic_coordinates, laplacian_energy, restrict_coordinates
+from .handles import template_handles
+from .interpolate import barycentric_matrix
+from .tets import tetrahedralize
+from .union import union_surface
 
 log = get_logger(__name__)
 
@@ -89,11 +95,6 @@ def build_space(
         ``tet_weights[c]``, the tet mesh and ``meta`` (solver, timings, sizes,
         measured linear-precision errors).
     """
-    from .biharmonic import biharmonic_coordinates, laplacian_energy, restrict_coordinates
-    from .handles import template_handles
-    from .interpolate import barycentric_matrix
-    from .tets import tetrahedralize
-    from .union import union_surface
 
     counts = sorted({int(c) for c in counts})
     if not counts:
@@ -173,7 +174,6 @@ def space_onto(space: DeformationSpace, vertices, outside: str = "clamp") -> dic
         ``{count: (p, c) float64}``; ``W[c] @ space.control_points(c)`` reproduces
         every point inside the tet mesh.
     """
-    from .interpolate import barycentric_matrix
 
     missing = [c for c in space.counts if c not in space.tet_weights]
     if len(space.tets) == 0 or missing:
@@ -194,7 +194,6 @@ def swap_template(space: DeformationSpace, other, outside: str = "clamp") -> Def
         sets (ids into the source template, positions in ``handle_points``), the
         source tet mesh and tet weights; ``meta["linear_precision"]`` measured on ``other``.
     """
-    from .interpolate import barycentric_matrix
 
     t0 = time.perf_counter()
     B, info = barycentric_matrix(space.tet_vertices, space.tets, other.vertices, outside=outside)
@@ -231,7 +230,6 @@ def load_or_build_space(template, counts=DEFAULT_COUNTS, k: int = 2, cache_dir=N
     Returns:
         the space (loaded when a matching file exists, else built and saved atomically).
     """
-    from ..template.core import read_template
 
     tmpl = template if hasattr(template, "hash") else read_template(template)
     counts = sorted({int(c) for c in counts})

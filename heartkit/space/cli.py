@@ -19,10 +19,13 @@ import time
 from ..errors import InputError
 from ..io.atomic import check_output_file
 from ..io.output import add_output_flags
+from ..template.core import read_any_template, read_template
+from .build import DEFAULT_COUNTS, DEFAULT_TET_VERTICES
+from .build import build_space, swap_template
+from .container import DeformationSpace
 
 
 def configure(p) -> None:
-    from .build import DEFAULT_COUNTS, DEFAULT_TET_VERTICES
 
     p.add_argument("--template", required=True, metavar="T.vtp", help="template (.vtp; heartkit's grid frame or the original's [0, 1] frame)")
     p.add_argument("--handles", type=int, nargs="+", default=list(DEFAULT_COUNTS), metavar="C",
@@ -45,9 +48,6 @@ def configure(p) -> None:
 
 
 def run(args) -> int:
-    from ..template.core import read_any_template, read_template
-    from .build import build_space, swap_template
-    from .container import DeformationSpace
 
     out = check_output_file(args.out, ".npz", args.overwrite)
     if args.space and not args.onto:

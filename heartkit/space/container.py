@@ -10,6 +10,9 @@ import numpy as np
 
 from ..errors import FileFormatError, InputError, MismatchError, MissingFileError
 from ..template.core import Template
+from ..frames import Cube
+from ..io.atomic import atomic_path
+from .basis import LinearBasis
 
 FORMAT_VERSION = 1
 
@@ -74,7 +77,6 @@ class DeformationSpace:
 
     def basis(self, count: int):
         """The ``count``-handle set as a :class:`~heartkit.space.basis.LinearBasis` (W, rest positions, handle ids)."""
-        from .basis import LinearBasis
 
         c = int(count)
         rest = self.control_points(c)
@@ -114,7 +116,6 @@ class DeformationSpace:
     # ------------------------------------------------------------------ files
     def save(self, path, compress: bool = True) -> Path:
         """Write to ``path`` (``.npz``) atomically (``compress=False``: larger, several times faster)."""
-        from ..io.atomic import atomic_path
 
         t = self.template
         arrays = {
@@ -153,7 +154,6 @@ class DeformationSpace:
             template: if given, the space must have been built for it (same hash),
                 else :class:`~heartkit.errors.MismatchError`.
         """
-        from ..frames import Cube
 
         path = Path(path)
         if not path.exists():

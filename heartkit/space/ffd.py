@@ -25,6 +25,7 @@ from math import comb
 import numpy as np
 
 from ..errors import InputError
+from .basis import LinearBasis
 
 
 def bernstein(d: int, s) -> np.ndarray:
@@ -89,7 +90,6 @@ class FreeFormDeformation:
 
     def basis(self, count: int | None = None):
         """The lattice as a :class:`~heartkit.space.basis.LinearBasis` (the interface of :meth:`DeformationSpace.basis`)."""
-        from .basis import LinearBasis
 
         if count is not None and int(count) != self.n_controls:
             raise InputError(f"count: this FFD has {self.n_controls} controls, not {count}")

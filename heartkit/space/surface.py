@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import InputError, MeshError
 from .._log import get_logger
 from .biharmonic import check_handles
+from .cholesky import SparseCholesky
 
 log = get_logger(__name__)
 
@@ -63,7 +64,6 @@ def surface_biharmonic_coordinates(vertices, faces, handles, k: int = 2) -> np.n
     Returns:
         ``W`` ``(n, c)`` float64: rows sum to 1, ``W[handles] = I``; *no* linear precision.
     """
-    from .cholesky import SparseCholesky
 
     V = np.ascontiguousarray(vertices, dtype=np.float64)
     h = check_handles(handles, len(V))

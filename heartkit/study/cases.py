@@ -10,6 +10,10 @@ from .._log import get_logger
 from ..io.layout import IMAGE, LABEL
 from ..metrics import mesh_labels
 from ..viz.report import save_figure
+from ..frames import reorient
+from ..frames import voxel_to_world
+from ..io.nifti import read_nifti
+from ..viz.slices import default_window, label_cmap
 
 log = get_logger(__name__)
 
@@ -33,7 +37,6 @@ def pick_cases(ev: dict, modality: str) -> list[tuple[str, str]]:
 
 def _axial(vol, affine, k_world=None):
     """The axial RAS slice of ``vol`` (``[I, J, K]`` voxel frame) nearest world z = ``k_world`` (mm)."""
-    from ..frames import reorient
 
     (v,), A = reorient([np.asarray(vol)], affine, "RAS")
     z0, dz = A[2, 3], A[2, 2]
@@ -60,9 +63,6 @@ def case_figure(models: dict, evals: dict, folder: Path, modality: str, path: Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..frames import voxel_to_world
-    from ..io.nifti import read_nifti
-    from ..viz.slices import default_window, label_cmap
 
     picks = pick_cases(evals["ours"], modality)
     if not picks:

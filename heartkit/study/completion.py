@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..labels import STRUCTURES
 
 __all__ = ["superior_axis", "crop_top", "vertex_shift_mm"]
 
@@ -63,7 +64,6 @@ def vertex_shift_mm(moved, reference, region) -> dict[str, float]:
     Returns:
         ``{structure name: mm, ..., "WH": mm}``.
     """
-    from ..labels import STRUCTURES
 
     d = np.linalg.norm(np.asarray(moved, np.float64) - np.asarray(reference, np.float64), axis=1)
     r = np.asarray(region)

@@ -22,6 +22,18 @@ from ..metrics import evaluate_case
 from .arms import Arm
 from .completion import crop_top, vertex_shift_mm
 from .plan import StudyPlan
+from ..frames import Cube
+from ..io.nifti import read_nifti
+from ..metrics.motion import ejection_fraction, truth_volumes_ml
+from ..nn import HeartDeformNet, ModelConfig
+from ..nn.checkpoint import read_checkpoint
+from ..nn.device import default_device
+from ..prediction import Predictor
+from ..prediction.image import prepare_array
+from ..prediction.image import read_modality
+from ..prediction.labels import labels_to_mesh, predict_labels
+from ..training.config import resolve_config
+from .train import arm_model_fn
 
 log = get_logger(__name__)
 
@@ -36,7 +48,6 @@ class ArmModel:
     """A trained arm, ready to mesh images: ``mesh(image, affine, modality)`` -> (world-mm PolyData, seconds)."""
 
     def __init__(self, arm: Arm, model, space):
-        from ..prediction import Predictor
 
         self.arm, self.model, self.space = arm, model.eval(), space
         self.size = int(model.config.input_size)
@@ -56,8 +67,6 @@ class ArmModel:
         if self.predictor is not None:
             p = self.predictor.predict_array(image, affine, modality, name=name, roi="full" if cube is None else cube)
             return p.mesh(-1, "S"), float(p.seconds)
-        from ..prediction.image import prepare_array
-        from ..prediction.labels import labels_to_mesh, predict_labels
 
         t0 = time.perf_counter()
         prep = prepare_array(image, affine, self.size, modality=modality, name=name)
@@ -71,16 +80,11 @@ class ArmModel:
 
 def load_arm(arm: Arm, plan: StudyPlan, run_dir: Path, space) -> ArmModel:
     """The arm's best checkpoint (``run_dir/best.pt``, chosen on the validation split) as an :class:`ArmModel`."""
-    from ..nn.checkpoint import read_checkpoint
-    from ..nn.device import default_device
-    from ..training.config import resolve_config
-    from .train import arm_model_fn
 
     cfg = resolve_config(Path(run_dir) / "config.yaml")
     fn = arm_model_fn(arm, plan)
     dev = default_device()
     if fn is None:
-        from ..nn import HeartDeformNet, ModelConfig
 
         model = HeartDeformNet(ModelConfig.from_dict(cfg["model"]), space, device=dev)
     else:
@@ -96,8 +100,6 @@ def _params(model) -> dict:
 
 
 def _static(am: ArmModel, folder: Path) -> tuple[list[dict], list[float]]:
-    from ..io.nifti import read_nifti
-    from ..prediction.image import read_modality
 
     rows, secs = [], []
     for c in progress(case_folders(folder), desc=f"{am.arm.name}: test {folder.name}", leave=False):
@@ -126,8 +128,6 @@ def _completion(am: ArmModel, folder: Path, plan: StudyPlan) -> dict:
     learnt where the heart sits in its cube better than where it sits in the image would then follow
     the cube (about half the cut, 30 mm at 30% of a 200 mm field), whatever it does with the content.
     """
-    from ..frames import Cube
-    from ..io.nifti import read_nifti
 
     region = am.space.template.region
     per = []
@@ -148,8 +148,6 @@ def _completion(am: ArmModel, folder: Path, plan: StudyPlan) -> dict:
 
 def _motion(am: ArmModel, folder: Path) -> dict:
     """Per-phase whole-heart Dice and LV volumes of every held-out series."""
-    from ..io.nifti import read_nifti
-    from ..metrics.motion import ejection_fraction, truth_volumes_ml
 
     out = []
     for s in progress(series_folders(folder), desc=f"{am.arm.name}: 4D series", leave=False):

@@ -16,6 +16,16 @@ from .._log import fast_mode, get_logger, progress
 from ..errors import InputError, OutputExistsError
 from .arms import ARMS, Arm, select_arms
 from .plan import StudyPlan
+from ..demo.stages import make_cohorts
+from ..io.atomic import atomic_write_json, json_safe
+from ..space import DeformationSpace
+from ..space.defaults import default_space
+from ..template.defaults import default_template
+from .cases import case_figure
+from .evaluate import evaluate_arm, load_arm
+from .evaluate import load_arm
+from .report import write_report
+from .train import train_arm
 
 log = get_logger(__name__)
 
@@ -45,9 +55,6 @@ def check_folder(out: Path, plan: StudyPlan) -> None:
 
 def arm_space(arm: Arm, out: Path):
     """The arm's deformation space of the default template (handle counts, k), saved in ``out/spaces``."""
-    from ..space import DeformationSpace
-    from ..space.defaults import default_space
-    from ..template.defaults import default_template
 
     counts = arm.space_counts
     path = out / "spaces" / f"space_k{arm.k}_{'_'.join(map(str, counts))}.npz"
@@ -71,8 +78,6 @@ def _done(out: Path) -> dict:
 def case_figures(out: Path, plan: StudyPlan, cohorts: dict, evals: dict, redo: bool) -> dict:
     """``figures/cases_ct.png`` and ``cases_mr.png`` (:func:`heartkit.study.cases.case_figure`) for the methods
     arms done; made again when ``redo`` (an arm ran in this invocation) or missing. Returns ``{name: Path}``."""
-    from .cases import case_figure
-    from .evaluate import load_arm
 
     by = {a.name: a for a in ARMS}
     methods = [a.name for a in ARMS if "methods" in a.groups and a.name in evals]
@@ -102,11 +107,6 @@ def run_study(out="runs/study", plan: StudyPlan | None = None, only=None, fresh:
         only: arm names to run (``ours`` is always included); default every arm of :data:`ARMS`.
         fresh: delete ``out`` first.
     """
-    from ..demo.stages import make_cohorts
-    from ..io.atomic import atomic_write_json, json_safe
-    from .evaluate import evaluate_arm, load_arm
-    from .report import write_report
-    from .train import train_arm
 
     t0 = time.perf_counter()
     plan = plan or (StudyPlan.fast() if fast_mode() else StudyPlan.default())

@@ -8,6 +8,14 @@ from .._log import get_logger
 from ..demo.stages import training_config
 from .arms import Arm
 from .plan import StudyPlan
+from ..losses.multiclass import unet_loss_fn
+from ..losses.regularize import vertex_gcn_loss
+from ..nn.device import default_device
+from ..nn.ffdnet import ffd_model_fn
+from ..nn.unet import unet_model_fn
+from ..nn.vertexnet import vertex_model_fn
+from ..training import train
+from ..training.config import resolve_config
 
 log = get_logger(__name__)
 
@@ -20,7 +28,6 @@ def arm_config(arm: Arm, plan: StudyPlan, cohorts: dict, space_path: Path) -> di
     One change for every arm: the checkpoint is chosen on the validation loss, not on the validation
     Dice (see below); with the cosine schedule ending at the budget, that is mostly the last epoch.
     """
-    from ..training.config import resolve_config
 
     used = cohorts if arm.crop_data else {k: v for k, v in cohorts.items() if k != "train_crop"}
     cfg = training_config(plan, used, space_path, plan.minutes_per_arm)
@@ -42,15 +49,12 @@ def arm_config(arm: Arm, plan: StudyPlan, cohorts: dict, space_path: Path) -> di
 def arm_model_fn(arm: Arm, plan: StudyPlan):
     """``model_fn(model_cfg, space, device)`` of the arm's network (None: the kit's HeartDeformNet)."""
     if arm.method == "ffd":
-        from ..nn.ffdnet import ffd_model_fn
 
         return ffd_model_fn(plan.lattice)
     if arm.method == "vertex_gcn":
-        from ..nn.vertexnet import vertex_model_fn
 
         return vertex_model_fn()
     if arm.method == "unet_mc":
-        from ..nn.unet import unet_model_fn
 
         return unet_model_fn()
     return None
@@ -59,11 +63,9 @@ def arm_model_fn(arm: Arm, plan: StudyPlan):
 def arm_loss_fn(arm: Arm, cfg: dict, space, device):
     """``loss_fn(out, batch)`` of the arm (None: the kit's total loss with ``cfg["loss"]``)."""
     if arm.method == "vertex_gcn":
-        from ..losses.regularize import vertex_gcn_loss
 
         return vertex_gcn_loss(cfg["loss"], space, device)
     if arm.method == "unet_mc":
-        from ..losses.multiclass import unet_loss_fn
 
         return unet_loss_fn()
     return None
@@ -71,8 +73,6 @@ def arm_loss_fn(arm: Arm, cfg: dict, space, device):
 
 def train_arm(arm: Arm, plan: StudyPlan, cohorts: dict, space, space_path: Path, run_dir: Path) -> dict:
     """Train (or resume: ``run_dir/last.pt``) the arm for ``plan.minutes_per_arm`` minutes; returns the summary."""
-    from ..nn.device import default_device
-    from ..training import train
 
     cfg = arm_config(arm, plan, cohorts, space_path)
     resume = (Path(run_dir) / "last.pt").exists()

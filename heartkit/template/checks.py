@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from ..errors import MeshError
 from ..geometry import check_surface, edge_counts, signed_volume, surface_report
+from ..labels import STRUCTURES
 
 __all__ = [
     "edge_counts",
@@ -31,7 +32,6 @@ def check_template(template, genus: int | dict | None = 0) -> dict:
     Raises:
         MeshError naming the first structure that fails.
     """
-    from ..labels import STRUCTURES
 
     out = {}
     for r in template.structures:

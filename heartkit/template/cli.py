@@ -26,10 +26,16 @@ from ..errors import FileFormatError, InputError
 from ..io.atomic import check_output_file
 from ..io.layout import SUBJECT
 from ..io.output import add_output_flags
+from ..io import read_nifti
+from ..phantom import reference_subject
+from .build import DEFAULT_SMOOTH_ITERATIONS, DEFAULT_TARGET_VERTICES
+from .build import build_template, structure_summary
+from .caps import cap_report
+from .caps import read_cap_centers
+from .core import write_template
 
 
 def configure(p) -> None:
-    from .build import DEFAULT_SMOOTH_ITERATIONS, DEFAULT_TARGET_VERTICES
 
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--labels", metavar="LABEL.nii.gz",
@@ -68,10 +74,6 @@ def _subject_caps(labels: Path):
 
 
 def run(args) -> int:
-    from ..io import read_nifti
-    from .build import build_template, structure_summary
-    from .caps import cap_report
-    from .core import write_template
 
     out = check_output_file(args.out, ".vtp", args.overwrite)
     caps, source = None, None
@@ -79,7 +81,6 @@ def run(args) -> int:
         raise InputError("--caps: cannot be combined with --no-caps")
     variant = args.variant
     if args.reference:
-        from ..phantom import reference_subject
 
         variant = args.reference
         subj = reference_subject(variant=variant, size=args.size)
@@ -94,7 +95,6 @@ def run(args) -> int:
     if args.caps == "auto":
         caps, source = "auto", "auto: flat vessel ends of the labels"
     elif args.caps:
-        from .caps import read_cap_centers
 
         caps = read_cap_centers(args.caps)  # read first: a bad file fails before the surfaces are built
         source = f"{args.caps}, frame {caps[0]['frame'] if caps else 'none'}"

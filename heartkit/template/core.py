@@ -10,6 +10,10 @@ import numpy as np
 from ..errors import FileFormatError, InputError
 from ..frames import Cube, grid_to_world
 from ..geometry import int_cell_array, polydata_arrays, region_ids
+from .._log import get_logger
+from ..frames import world_to_grid
+from ..io.mesh import read_mesh
+from ..io.mesh import write_mesh
 
 
 @dataclass
@@ -135,7 +139,6 @@ def template_from_polydata(mesh, name: str = "template", source: str = "mesh") -
     """
     import json
 
-    from ..frames import world_to_grid
 
     if not mesh.is_all_triangles:
         mesh = mesh.triangulate()
@@ -162,7 +165,6 @@ def template_from_polydata(mesh, name: str = "template", source: str = "mesh") -
     nm = str(fd["heartkit_name"][0]) if "heartkit_name" in fd else name
     t = Template(verts, faces, region, face_region, cap, wall, cube, caps, nm)
     if frame == "grid" and "heartkit_hash" in fd and str(fd["heartkit_hash"][0]) != t.hash():
-        from .._log import get_logger
 
         get_logger(__name__).warning("%s: template hash %s differs from the one recorded when it was written (%s); "
                                      "the file was edited after it was written", source, t.hash(), str(fd["heartkit_hash"][0]))
@@ -173,14 +175,12 @@ def read_template(path) -> Template:
     """Read a template ``.vtp`` (heartkit's or the original's ``wh_template.vtp``) into the grid frame."""
     from pathlib import Path
 
-    from ..io.mesh import read_mesh
 
     return template_from_polydata(read_mesh(path), name=Path(path).stem, source=str(path))
 
 
 def write_template(path, template: Template) -> None:
     """Write ``template`` to ``path`` (``.vtp``, grid frame) atomically."""
-    from ..io.mesh import write_mesh
 
     write_mesh(path, template.to_polydata("grid"))
 
@@ -195,7 +195,6 @@ def read_any_template(path):
     """
     from pathlib import Path
 
-    from ..io.mesh import read_mesh
 
     mesh = read_mesh(path)
     if "RegionId" not in mesh.point_data and "RegionId" not in mesh.cell_data:

@@ -6,11 +6,11 @@ or :func:`train` from Python. See ``default.yaml`` for every setting.
 
 from .config import default_config, load_config, resolve_config, save_config
 from .checkpoint import load_training_checkpoint, read_checkpoint
+from .trainer import train as _train
 
 
 def train(config, out_dir, resume: bool = False, **kwargs) -> dict:
     """Train a model; see :func:`heartkit.training.trainer.train`."""
-    from .trainer import train as _train
 
     return _train(config, out_dir, resume=resume, **kwargs)
 

@@ -11,6 +11,10 @@ from .._log import get_logger
 from ..frames import Cube, grid_to_world
 from ..metrics import evaluate_case
 from . import ddp
+from .. import losses
+from ..data import CaseDataset
+from ..nn import HeartDeformNet, ModelConfig
+from .finetune import load_init
 
 log = get_logger(__name__)
 
@@ -53,7 +57,6 @@ def build_data(cfg: dict, seed: int, info: ddp.DistInfo):
     """``(train_ds, val_ds or None, sampler)``: the datasets of ``cfg["data"]`` and this rank's sampler."""
     from torch.utils.data import DistributedSampler
 
-    from ..data import CaseDataset
 
     d = cfg["data"]
     common = dict(size=d["size"], modality=d["modality"], cache_dir=d["cache_dir"], image_name=d["image_name"],
@@ -67,7 +70,6 @@ def build_data(cfg: dict, seed: int, info: ddp.DistInfo):
 
 
 def _default_model(model_cfg: dict, space, device):
-    from ..nn import HeartDeformNet, ModelConfig
 
     return HeartDeformNet(ModelConfig.from_dict(model_cfg), space, device=device)
 
@@ -79,7 +81,6 @@ def build_model(cfg: dict, space, info: ddp.DistInfo, model_fn=None, init=None):
     model = (model_fn or _default_model)(cfg["model"], space, info.device)
     model.to(info.device)
     if init:  # fine-tuning: checked before the run folder is touched
-        from .finetune import load_init
 
         load_init(model, init, space.hash(), cfg["model"])
     channels_last = bool(t.get("channels_last")) and info.device.type == "cpu"
@@ -103,7 +104,6 @@ def build_optimizer(cfg: dict, model) -> torch.optim.Optimizer:
 
 def default_loss(loss_cfg: dict, space, device):
     """``(out, batch) -> (loss, {term: float})``: :func:`heartkit.losses.total_loss` with the ``loss`` section."""
-    from .. import losses
 
     lcfg = losses.LossConfig.from_dict(loss_cfg)
     topo = losses.MeshTopology.from_template(space.template).to(device)

@@ -26,6 +26,7 @@ import torch
 
 from ..errors import FileFormatError, MismatchError
 from ..nn.checkpoint import read_checkpoint
+from ..io.atomic import atomic_path
 
 __all__ = ["FORMAT", "rng_state", "set_rng_state", "save_training_checkpoint", "read_checkpoint", "load_training_checkpoint"]
 
@@ -76,7 +77,6 @@ def save_training_checkpoint(path, model, optimizer, scheduler, state: dict, con
         config: the resolved training config (JSON-able).
         space_hash: the deformation space's :meth:`~heartkit.space.DeformationSpace.hash`.
     """
-    from ..io.atomic import atomic_path
 
     payload = _model_payload(model, space_hash)
     if payload.get("space_hash") != space_hash:

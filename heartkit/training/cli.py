@@ -20,6 +20,11 @@ import sys
 from pathlib import Path
 
 from ..io.output import add_output_flags
+from ..errors import HeartkitError
+from ..errors import InputError
+from .config import load_config
+from .ddp import launch
+from .trainer import train
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -39,7 +44,6 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from ..errors import InputError
 
     if args.print_default:
         from importlib import resources
@@ -59,7 +63,6 @@ def run(args) -> int:
     if args.overwrite and Path(args.out).exists():
         shutil.rmtree(args.out)
     if args.nproc and args.nproc > 1:
-        from .ddp import launch
 
         argv = ["--out", args.out] + (["--config", args.config] if args.config else [])
         argv += ["--resume"] if args.resume else []
@@ -67,8 +70,6 @@ def run(args) -> int:
         for o in args.overrides:
             argv += ["--set", o]
         return launch(args.nproc, argv)
-    from .config import load_config
-    from .trainer import train
 
     cfg = load_config(args.config, args.overrides)
     summary = train(cfg, args.out, resume=args.resume, init=init)
@@ -85,7 +86,6 @@ def main(argv=None) -> int:
     """``python -m heartkit.training.cli ...``: the train subcommand alone (what ``--nproc`` starts under torchrun)."""
     import logging
 
-    from ..errors import HeartkitError
 
     p = argparse.ArgumentParser(prog="heartkit train", description=__doc__.strip().splitlines()[0])
     configure(p)

@@ -17,6 +17,10 @@ import yaml
 
 from ..errors import FileFormatError, InputError
 from ..io.reading import read_yaml
+from ..data.augment import AugmentConfig
+from ..io.atomic import atomic_write_bytes
+from ..losses import LossConfig
+from ..nn import ModelConfig
 
 __all__ = ["default_config", "load_config", "resolve_config", "save_config", "apply_overrides", "DEFAULT_CONFIG"]
 
@@ -100,7 +104,6 @@ def resolve_config(cfg) -> dict:
     * ``loss``: every :class:`heartkit.losses.LossConfig` field (when that package is present);
     * paths made absolute (``data.*``, ``space``, ``train.init``); ``augment`` checked by :class:`~heartkit.data.augment.AugmentConfig`.
     """
-    from ..data.augment import AugmentConfig
 
     if isinstance(cfg, (str, Path)):
         cfg = load_config(cfg)
@@ -123,7 +126,6 @@ def resolve_config(cfg) -> dict:
     if "input_size" in m and int(m["input_size"]) != size:
         raise InputError(f"model.input_size: {m['input_size']} differs from data.size {size} (set data.size only)")
     m["input_size"] = size
-    from ..nn import ModelConfig
 
     cfg["model"] = ModelConfig.from_dict(m).to_dict()
     cfg["loss"] = _resolve_loss(cfg["loss"])
@@ -150,14 +152,12 @@ def resolve_config(cfg) -> dict:
 
 def _resolve_loss(d) -> dict:
     """The ``loss`` section, checked and completed by :class:`heartkit.losses.LossConfig`."""
-    from ..losses import LossConfig
 
     return LossConfig.from_dict(dict(d or {})).to_dict()
 
 
 def save_config(cfg: dict, path) -> Path:
     """Write ``cfg`` as YAML to ``path`` atomically."""
-    from ..io.atomic import atomic_write_bytes
 
     text = "# resolved heartkit training config (every value the run used)\n" + yaml.safe_dump(cfg, sort_keys=False, default_flow_style=None)
     return atomic_write_bytes(path, text.encode())

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
+from ..io.atomic import atomic_dir, atomic_path, atomic_write_json
+from ..nn.checkpoint import read_checkpoint
 
 __all__ = ["MODEL_KEYS", "export_run"]
 
@@ -29,8 +31,6 @@ def export_run(run_dir, dest, metrics: dict, extras=(), keep=("README.md", "loca
     """
     import torch
 
-    from ..io.atomic import atomic_dir, atomic_path, atomic_write_json
-    from ..nn.checkpoint import read_checkpoint
 
     run_dir, dest = Path(run_dir), Path(dest)
     payload = read_checkpoint(run_dir / checkpoint)

@@ -17,6 +17,7 @@ from .._log import get_logger
 from ..errors import FileFormatError, MismatchError
 from ..io.jsonable import json_safe
 from .checkpoint import read_checkpoint
+from ..nn.config import ModelConfig
 
 log = get_logger(__name__)
 
@@ -31,7 +32,6 @@ def config_diff(theirs: dict | None, ours: dict | None) -> dict:
     """
     from dataclasses import fields
 
-    from ..nn.config import ModelConfig
 
     if not isinstance(theirs, dict) or not isinstance(ours, dict):
         return {}

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..viz.report import new_figure, save_figure
+from ..io.atomic import atomic_write_bytes
 
 __all__ = ["write_log", "plot_losses", "bar_terms"]
 
@@ -26,7 +27,6 @@ def write_log(history: list[dict], out: Path) -> None:
     import csv
     import io
 
-    from ..io.atomic import atomic_write_bytes
 
     cols: list[str] = []
     for row in history:

@@ -43,6 +43,9 @@ from .monitor import Monitor, TrainingError
 from .runlog import bar_terms, plot_losses, write_log
 from .schedule import make_scheduler
 from .state import RunState
+from ..data import collate
+from ..io.atomic import atomic_write_json
+from ..space import DeformationSpace
 
 log = get_logger(__name__)
 
@@ -60,7 +63,6 @@ class TrainingRun:
     """One training run: its parts (built in ``__init__``), its state, and the loop (:meth:`run`)."""
 
     def __init__(self, cfg: dict, out: Path, info: ddp.DistInfo, model_fn, loss_fn, stop_after_steps, init=None):
-        from ..space import DeformationSpace
 
         self.cfg, self.out, self.info = cfg, out, info
         t = self.t = cfg["train"]
@@ -154,7 +156,6 @@ class TrainingRun:
         if self.val_ds is None:
             return {}
         self.model.eval()
-        from ..data import collate
 
         has_seg = bool(getattr(getattr(self.model, "config", None), "seg_head", False))
         sums: dict[str, float] = {}
@@ -243,7 +244,6 @@ class TrainingRun:
         return [order[i: i + bs] for i in range(0, len(order), bs)]
 
     def _fetcher(self, batches: list[list[int]]):
-        from ..data import collate
 
         nw = int(self.cfg["data"]["num_workers"] or 0)
         if nw > 0:
@@ -332,7 +332,6 @@ class TrainingRun:
             "ranks_in_sync": len(set(fps)) == 1,
         }
         if self.info.is_main and not interrupted:
-            from ..io.atomic import atomic_write_json
 
             atomic_write_json(self.out / "summary.json", s)
         return s

@@ -8,6 +8,8 @@ import numpy as np
 
 from ..errors import InputError
 from .report import DPI, save_figure
+from .render import STRUCTURE_COLORS
+from .slices import default_window
 
 
 def contour_figure(image, truth_labels, pred_labels, index=None, window=None, modality: str | None = None,
@@ -27,8 +29,6 @@ def contour_figure(image, truth_labels, pred_labels, index=None, window=None, mo
     """
     import matplotlib.pyplot as plt
 
-    from .render import STRUCTURE_COLORS
-    from .slices import default_window
 
     img = np.asarray(image, dtype=np.float32)
     t = np.asarray(truth_labels)

@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import InputError
 from .render import STRUCTURE_COLORS
 from .report import DPI, save_figure
+from ..frames import reorient, voxel_to_world, world_to_voxel
 
 PLANES = ("axial", "coronal", "sagittal")
 
@@ -118,7 +119,6 @@ def slice_figure(image, labels=None, affine=None, index=None, planes=PLANES, win
         if p not in PLANES:
             raise InputError(f"planes: unknown plane {p!r} (known: {list(PLANES)})")
     if affine is not None and not _is_ras(affine):  # any axis codes are shown in the radiological RAS layout
-        from ..frames import reorient, voxel_to_world, world_to_voxel
 
         old = np.asarray(affine, np.float64)
         arrs, affine = reorient([a for a in (vol, lab) if a is not None], old, "RAS")

@@ -220,6 +220,9 @@ cells = [
     the square, the egg's tet mesh and every $W$ are built in memory each run.
     """),
     md(r"""
+    ![One biharmonic weight on the egg (blue: negative), and the egg with that handle pulled: V = W P](../docs/course/03_egg_weight.png)
+    """),
+    md(r"""
     The next cell holds every size knob of the notebook: a finer line, square and egg, and more handles, are
     closer to the heart template (its tet mesh has `heartkit.space.build.DEFAULT_TET_VERTICES` vertices,
     and 75 or 600 handles) but slower.
