@@ -23,8 +23,10 @@ demo: $(STAMP)
 study: $(STAMP)
 	$(BIN)/heartkit study --out runs/study --resume
 
+# The notebook tests keep what they executed in build/executed; make course-ci renders the site from it.
 test: $(STAMP)
-	HEARTKIT_FAST=1 $(BIN)/python -m pytest -q -ra --timeout=900 -n 2 --dist worksteal
+	rm -rf build/executed
+	HEARTKIT_FAST=1 HEARTKIT_EXECUTED_DIR=$(CURDIR)/build/executed $(BIN)/python -m pytest -q -ra --timeout=900 -n 2 --dist worksteal
 
 # The numerics-sensitive tests (marker `numerics`, tests/conftest.py) once more under other CPU kernels:
 # PyTorch's scalar kernels, OpenBLAS's Sandybridge kernels (AVX, no FMA), MKL without AVX2, one thread per
@@ -40,8 +42,11 @@ test-kernels: $(STAMP)
 course: $(STAMP)
 	$(BIN)/python scripts/build_course.py $(if $(filter-out 0,$(SMALL)),--small)
 
+# CI, after make test: the site from the notebooks make test executed (build/executed; any it did not run are
+# run here with the small sizes), then the browser check of every page (tests/test_course_site.py).
 course-ci: $(STAMP)
-	$(BIN)/python scripts/build_course.py --small
+	$(BIN)/python scripts/build_course.py --small --reuse build/executed --out build/course
+	HEARTKIT_COURSE_SITE=$(CURDIR)/build/course $(BIN)/python -m pytest -q -ra --timeout=900 -n 0 tests/test_course_site.py
 
 lab: $(STAMP)
 	$(BIN)/jupyter lab notebooks/

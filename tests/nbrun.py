@@ -8,6 +8,7 @@ environment) can reach it.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -149,6 +150,11 @@ def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None,
         tried = network_attempts(Path(d) / "network.log")
         if tried:
             raise NotebookError(f"{name} tried the network:\n" + "\n".join(tried))
+        keep = os.environ.get("HEARTKIT_EXECUTED_DIR", "").strip()
+        if keep:  # make test keeps what it executed: make course-ci renders the site from it (no second run)
+            dst = Path(keep) / name
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(out, dst)
         return nbformat.read(out, as_version=4)
 
 

@@ -120,7 +120,7 @@ def test_existing_out_refused_and_failed_write_leaves_nothing(result, written, t
     with pytest.raises(OutputExistsError, match=str(written)):
         result.write(written)
     assert sorted(p.name for p in written.iterdir()) == before
-    import heartkit.cfd.writers as w
+    import heartkit.cfd.pipeline as w  # where CfdResult.write looks write_layout up
 
     def boom(folder, res):
         (folder / "half.txt").write_text("x")

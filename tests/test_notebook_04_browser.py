@@ -61,7 +61,7 @@ import pytest
 
 from nbrun import ROOT, guarded_env, inject_parameters, network_attempts, problems
 
-NUMBERS = ("01", "02", "03", "04", "05", "06", "07", "08")
+NUMBERS = ("01", "02", "03", "04", "05", "06", "07", "08", "09", "10")
 DEFAULT = ("04",)  # what runs when HEARTKIT_BROWSER_NOTEBOOKS is unset (CI)
 MIN_VIEWS = {"04": 1}  # trame views a notebook must show at least (0 when not listed)
 #: what a notebook's own test module injects besides its SMALL: the folders it writes to (here in ``work``)
