@@ -44,3 +44,27 @@ def check(cond: bool, name: str, message: str, exc: type[HeartkitError] = InputE
     """Raise ``exc(f"{name}: {message}")`` unless ``cond`` holds."""
     if not cond:
         raise exc(f"{name}: {message}")
+
+
+def as_number(value, name: str, expected: str, cast=float, exc: type[HeartkitError] = InputError):
+    """``cast(value)``, or ``exc(f"{name}: expected {expected}, got {value!r}")`` when it is not one.
+
+    ``name`` is the argument (or ``"<file>: <field>"``) the message starts with; ``expected`` says what a good
+    value is (``"a number of mm"``, ``"an integer label"``). Range checks stay with the caller.
+    """
+    try:
+        return cast(value)
+    except (TypeError, ValueError):
+        raise exc(f"{name}: expected {expected}, got {value!r}") from None
+
+
+def check_choices(values, known, name: str, what: str = "value") -> list:
+    """``values`` (one, or a list) as a list, each one of ``known``; else ``InputError`` naming ``name``.
+
+    The message is ``"<name>: unknown <what> <v!r> (known: [...])"``.
+    """
+    values = [values] if isinstance(values, str) else list(values)
+    for v in values:
+        if v not in known:
+            raise InputError(f"{name}: unknown {what} {v!r} (known: {list(known)})")
+    return values

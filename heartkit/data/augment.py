@@ -104,6 +104,16 @@ class AugmentConfig:
         return asdict(self)
 
 
+def central_jacobian(f, y: np.ndarray, h: float) -> np.ndarray:
+    """``(n, 3, 3)`` Jacobian of ``f: (n, 3) -> (n, 3)`` at ``y`` by central differences of step ``h`` (same frame)."""
+    J = np.empty((len(y), 3, 3))
+    for a in range(3):
+        d = np.zeros(3)
+        d[a] = h
+        J[:, :, a] = (f(y + d) - f(y - d)) / (2 * h)
+    return J
+
+
 class AffineMap:
     """``y = A x + t`` on the grid frame. ``A``: ``(3, 3)``, ``t``: ``(3,)``."""
 
@@ -180,12 +190,7 @@ class ElasticMap:
 
     def jacobian(self, y: np.ndarray, h: float = 1e-5) -> np.ndarray:
         """``(n, 3, 3)`` Jacobian of ``u`` at ``y`` (central differences of the spline)."""
-        J = np.empty((len(y), 3, 3))
-        for a in range(3):
-            d = np.zeros(3)
-            d[a] = h
-            J[:, :, a] = (self.displacement(y + d) - self.displacement(y - d)) / (2 * h)
-        return J
+        return central_jacobian(self.displacement, y, h)
 
     def forward(self, x: np.ndarray, iters: int = 20, tol: float = 1e-12) -> np.ndarray:
         """Solve ``y + u(y) = x`` for ``y`` by Newton's method (start ``y = x - u(x)``)."""
@@ -276,13 +281,7 @@ class Augmentation:
 
     def backward_jacobian(self, y, h: float = 1e-4) -> np.ndarray:
         """``(n, 3, 3)`` Jacobian of :meth:`backward` at augmented points ``y`` (central differences)."""
-        y = np.asarray(y, dtype=np.float64)
-        J = np.empty((len(y), 3, 3))
-        for a in range(3):
-            d = np.zeros(3)
-            d[a] = h
-            J[:, :, a] = (self.backward(y + d) - self.backward(y - d)) / (2 * h)
-        return J
+        return central_jacobian(self.backward, np.asarray(y, dtype=np.float64), h)
 
     def transform_points(self, points, normals=None):
         """Move ground-truth points (and normals) with the anatomy.

@@ -9,7 +9,7 @@ import numpy as np
 from .._log import get_logger
 from ..errors import FileFormatError, InputError
 from ..geometry import (label_surfaces, polydata_faces, region_ids, structure_volumes, voxel_count_volumes,
-                        voxel_volume_mm3)
+                        voxel_volume_mm3, triangles_with_regions)
 from ..io.mesh import read_mesh
 
 log = get_logger(__name__)
@@ -102,11 +102,7 @@ def truth_volumes(path, mesh=None) -> np.ndarray:
     """
     path = Path(path)
     mesh = read_mesh(path) if mesh is None else mesh
-    tri = mesh if mesh.is_all_triangles else mesh.triangulate()
-    F = polydata_faces(tri)
-    ids = region_ids(tri, F)
-    if ids is None:
-        raise FileFormatError(f"{path}: no RegionId array (point or cell)")
+    tri, F, ids = triangles_with_regions(mesh, str(path))
     out = np.full(N_LABELS, np.nan)
     for r, v in structure_volumes(np.asarray(tri.points, np.float64), F, ids[1]).items():
         if 0 < r < N_LABELS:

@@ -26,13 +26,15 @@ from .connectivity import (boundary_edges, boundary_loops, check_surface, edge_c
 from .intersection import self_intersecting_faces, self_intersecting_pairs
 from .measures import (face_area_vectors, face_normals, signed_volume, structure_volumes, tet_volumes,
                        triangle_min_angles, vertex_normals, voxel_count_volumes, voxel_volume_mm3)
-from .mesh import as_faces, check_mesh, int_cell_array, polydata_arrays, polydata_faces, region_ids, to_polydata
+from .mesh import (as_faces, check_mesh, int_cell_array, polydata_arrays, polydata_faces, region_ids, to_polydata,
+                   triangles_with_regions)
 from .points import deformation_spread, farthest_points, fit_plane, plane_basis, plane_distance
 from .voxels import inside_mask, label_surfaces, mask_isosurface, mask_surface, mask_window, surfaces_mask
 
 __all__ = [
     # mesh
     "check_mesh", "as_faces", "to_polydata", "polydata_faces", "polydata_arrays", "int_cell_array", "region_ids",
+    "triangles_with_regions",
     # connectivity
     "face_edges", "mesh_edges", "boundary_edges", "edge_counts", "face_adjacency", "vertex_face_incidence",
     "vertex_adjacency", "vertex_neighbors", "boundary_loops", "face_rings", "surface_report", "check_surface",

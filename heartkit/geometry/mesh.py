@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FileFormatError, InputError
 
-__all__ = ["check_mesh", "as_faces", "to_polydata", "polydata_faces", "polydata_arrays", "int_cell_array", "region_ids"]
+__all__ = ["check_mesh", "as_faces", "to_polydata", "polydata_faces", "polydata_arrays", "int_cell_array", "region_ids",
+           "triangles_with_regions"]
 
 
 def check_mesh(vertices, faces, vname: str = "vertices", fname: str = "faces") -> tuple[np.ndarray, np.ndarray]:
@@ -109,3 +110,22 @@ def region_ids(mesh, faces, name: str = "RegionId") -> tuple[np.ndarray, np.ndar
     if cell is None:
         cell = point[F[:, 0]] if len(F) else np.zeros(0, np.int32)
     return point, cell
+
+
+def triangles_with_regions(mesh, source: str):
+    """A polydata's triangles and its ``RegionId`` labels, the one reading every loader of a labelled mesh shares.
+
+    Args:
+        mesh: a ``pyvista.PolyData`` (any frame; non-triangles are triangulated). source: names it in errors.
+    Returns:
+        ``(tri, faces, (point_region, face_region))``: the triangulated mesh, its ``(f, 3)`` int64 faces and
+        :func:`region_ids`' pair.
+    Raises:
+        FileFormatError: the mesh has no ``RegionId`` array.
+    """
+    tri = mesh if mesh.is_all_triangles else mesh.triangulate()
+    faces = polydata_faces(tri)
+    ids = region_ids(tri, faces)
+    if ids is None:
+        raise FileFormatError(f"{source}: has no RegionId array (cell or point)")
+    return tri, faces, ids

@@ -4,14 +4,14 @@ read back from dicts with an unknown-key check (model, loss and augmentation con
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["json_safe", "json_default", "config_from_dict"]
+__all__ = ["json_safe", "json_default", "config_from_dict", "JsonConfig"]
 
 
 def json_safe(o, finite: bool = True):
@@ -69,3 +69,23 @@ def config_from_dict(cls, d, what: str, ignore=()):
     if extra:
         raise InputError(f"{what}: unknown keys {extra} (known: {sorted(known)})")
     return cls(**{k: v for k, v in d.items() if k in known})
+
+
+class JsonConfig:
+    """Mixin of heartkit's dataclass configs: :meth:`to_dict` (JSON-able, tuples as lists) and
+    :meth:`from_dict` (its inverse, refusing unknown keys, :func:`config_from_dict`).
+
+    A subclass sets ``_what`` (how errors name it) and, if it accepts keys it drops, ``_ignore``.
+    """
+
+    _what = "config"
+    _ignore: tuple = ()
+
+    def to_dict(self) -> dict:
+        """Every field as plain JSON-able values (tuples become lists, non-finite floats kept)."""
+        return json_safe(asdict(self), finite=False)
+
+    @classmethod
+    def from_dict(cls, d):
+        """Inverse of :meth:`to_dict`; unknown keys raise :class:`~heartkit.errors.InputError`."""
+        return config_from_dict(cls, {} if d is None else d, cls._what, ignore=cls._ignore)

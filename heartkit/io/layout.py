@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError, MissingFileError
+from .reading import existing
 
 __all__ = ["IMAGE", "LABEL", "TRUTH", "SUBJECT", "MANIFEST", "PHASE_RE", "flat_name", "phase_name",
            "is_phase_folder", "phase_folders", "is_series", "find_series", "series_pred_dir", "case_folders",
@@ -92,9 +93,7 @@ def find_series(root, holding: str = LABEL) -> list[str]:
     Raises:
         MissingFileError: ``root`` is not a folder.
     """
-    root = Path(root)
-    if not root.is_dir():
-        raise MissingFileError(f"{root}: no such truth folder")
+    root = existing(root, "truth folder", folder=True)
     if is_series(root, holding):
         return ["."]
     parents = {p.parent.parent for p in root.rglob(holding) if PHASE_RE.match(p.parent.name)}
@@ -133,9 +132,7 @@ def find_truth_cases(truth_dir, holding: str = LABEL) -> list[str]:
     Raises:
         MissingFileError: ``truth_dir`` is not a folder.
     """
-    root = Path(truth_dir)
-    if not root.is_dir():
-        raise MissingFileError(f"{root}: no such truth folder")
+    root = existing(truth_dir, "truth folder", folder=True)
     return sorted(p.parent.relative_to(root).as_posix() for p in root.rglob(holding))
 
 
@@ -179,9 +176,7 @@ def find_case_files(root_or_paths, image_name: str = IMAGE, label_name: str = LA
     flat = tuple(n if "*" in n else flat_name(n) for n in names)
     out: dict[Path, CaseFiles] = {}
     for r in roots:
-        r = Path(r)
-        if not r.exists():
-            raise MissingFileError(f"{r}: no such file or folder")
+        r = existing(r)
         if plain and r.is_file() and r.name != image_name and r.name.endswith(f"_{image_name}"):
             found = _cases_in(r, *flat)  # one flat-layout image file
         else:

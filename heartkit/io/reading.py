@@ -10,7 +10,7 @@ from ..errors import FileFormatError, MissingFileError
 
 T = TypeVar("T")
 
-__all__ = ["read_with", "read_yaml"]
+__all__ = ["read_with", "read_yaml", "existing"]
 
 
 def read_with(path, reader: Callable[[Path], T], what: str = "file", hint: str = "") -> T:
@@ -42,3 +42,12 @@ def read_yaml(path, what: str = "YAML file"):
     import yaml
 
     return read_with(path, lambda p: yaml.safe_load(p.read_text()), what)
+
+
+def existing(path, what: str = "file or folder", folder: bool = False) -> Path:
+    """``Path(path)``, or ``MissingFileError("<path>: no such <what>")`` when nothing (with ``folder``: no folder)
+    is there."""
+    path = Path(path)
+    if not (path.is_dir() if folder else path.exists()):
+        raise MissingFileError(f"{path}: no such {what}")
+    return path

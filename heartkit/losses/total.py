@@ -21,13 +21,13 @@ The method: docs/method.md §5.9.
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import torch
 
 from .._log import get_logger
 from ..errors import InputError
-from ..io.jsonable import config_from_dict, json_safe
+from ..io.jsonable import JsonConfig
 from .caps import cap_coplanarity, cap_orthogonality
 from .combine import geometric_combination
 from .consistency import consistency_loss
@@ -46,7 +46,7 @@ log = get_logger(__name__)
 
 
 @dataclass(frozen=True)
-class LossConfig:
+class LossConfig(JsonConfig):
     """Weights and switches of :func:`total_loss` (defaults: Kong & Shadden 2022 / the original).
 
     Attributes:
@@ -64,6 +64,8 @@ class LossConfig:
         volume_weight: weight of the relative volume error of each structure whose truth volume
             is known (``batch["gt_volume"]``); 0 (the paper's loss) turns it off.
     """
+
+    _what = "loss config"
 
     point_exponent: float = 0.3
     normal_exponent: float = 0.46
@@ -91,12 +93,6 @@ class LossConfig:
         if not (isinstance(self.volume_weight, (int, float)) and 0.0 <= float(self.volume_weight) < float("inf")):
             raise InputError(f"volume_weight: must be a number >= 0, got {self.volume_weight!r}")
 
-    def to_dict(self) -> dict:
-        return json_safe(asdict(self), finite=False)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "LossConfig":
-        return config_from_dict(cls, d, "loss config")
 
 
 def _structure_terms(X, topo: MeshTopology, gt_sub: dict, cfg: LossConfig) -> dict:

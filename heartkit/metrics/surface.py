@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError, InputError, MeshError, MismatchError
-from ..geometry import check_mesh, mask_isosurface, polydata_faces, region_ids, remove_unreferenced
+from ..geometry import check_mesh, mask_isosurface, polydata_faces, region_ids, remove_unreferenced, triangles_with_regions
 from ..labels import STRUCTURES
 from ..io.mesh import read_mesh
 from ..labels import LABELS
@@ -104,12 +104,7 @@ def from_polydata(mesh, source: str = "mesh") -> Surface:
     fd = mesh.field_data
     if "heartkit_frame" in fd and str(fd["heartkit_frame"][0]) != "world":
         raise MismatchError(f"{source}: is in the {str(fd['heartkit_frame'][0])!r} frame; metrics need world mm")
-    if not mesh.is_all_triangles:
-        mesh = mesh.triangulate()
-    faces = polydata_faces(mesh)
-    ids = region_ids(mesh, faces)
-    if ids is None:
-        raise FileFormatError(f"{source}: has no RegionId array (cell or point)")
+    mesh, faces, ids = triangles_with_regions(mesh, source)
     cap, wall = (region_ids(mesh, faces, name) for name in ("Face_ID", "Side_ID"))
     try:
         return Surface(np.asarray(mesh.points), faces, ids[1], None if cap is None else cap[1],

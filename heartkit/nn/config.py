@@ -16,10 +16,10 @@ levels (3,4)/(2,3)/(0,1,2), displacement scale 0.1) is the same in both.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 from ..errors import InputError
-from ..io.jsonable import config_from_dict, json_safe
+from ..io.jsonable import JsonConfig
 
 __all__ = ["ModelConfig"]
 
@@ -31,7 +31,7 @@ def _tuple(v):
 
 
 @dataclass(frozen=True)
-class ModelConfig:
+class ModelConfig(JsonConfig):
     """Sizes and switches of the network (see the module docstring for the two presets).
 
     Attributes:
@@ -58,6 +58,8 @@ class ModelConfig:
         block_levels: encoder levels each block samples (0 = full resolution).
         displacement_scale: the GCN output is multiplied by this (grid units).
     """
+
+    _what = "config"
 
     input_size: int = 64
     in_channels: int = 1
@@ -132,11 +134,3 @@ class ModelConfig:
         d.update(changes)
         return ModelConfig.from_dict(d)
 
-    def to_dict(self) -> dict:
-        """Plain JSON-able dict (tuples become lists)."""
-        return json_safe(asdict(self), finite=False)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "ModelConfig":
-        """Inverse of :meth:`to_dict`; unknown keys raise :class:`~heartkit.errors.InputError`."""
-        return config_from_dict(cls, d, "config")

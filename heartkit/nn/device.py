@@ -19,11 +19,20 @@ def default_device() -> torch.device:
     """
     name = os.environ.get("HEARTKIT_DEVICE", "").strip()
     if name:
-        try:
-            dev = torch.device(name)
-        except RuntimeError as e:
-            raise InputError(f"HEARTKIT_DEVICE: not a torch device name ({name!r}: {e})") from None
-        if dev.type == "cuda" and not torch.cuda.is_available():
-            raise InputError(f"HEARTKIT_DEVICE: {name!r} asked for, but CUDA is not available")
-        return dev
+        return named_device(name, "HEARTKIT_DEVICE")
     return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def named_device(name: str, where: str) -> torch.device:
+    """``torch.device(name)``, refusing a name torch does not know and CUDA asked for where there is none.
+
+    Raises:
+        InputError: starting with ``where`` (the setting that named it: ``"HEARTKIT_DEVICE"``, ``"train.device"``).
+    """
+    try:
+        dev = torch.device(name)
+    except RuntimeError as e:
+        raise InputError(f"{where}: not a torch device name ({name!r}: {e})") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise InputError(f"{where}: {name!r} asked for, but CUDA is not available")
+    return dev

@@ -29,6 +29,7 @@ from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
 from ._trunk import build_trunk, graph_operator, encode, part_counts
 from .config import ModelConfig
+from .weights import load_weights
 from .device import default_device
 from .graph import lattice_edges, scaled_laplacian_from_edges
 from .timing import null_timer
@@ -212,11 +213,7 @@ class FFDNet(nn.Module):
             raise MismatchError(f"space: this checkpoint was trained with deformation space {payload['space_hash']}, "
                                 f"not {space.hash()}")
         model = cls(ModelConfig.from_dict(payload["config"]), space, payload["lattice"], device=device)
-        try:
-            model.load_state_dict(payload["state_dict"])
-        except RuntimeError as e:
-            raise FileFormatError(f"payload: state_dict does not fit the config ({e})") from None
-        return model
+        return load_weights(model, payload["state_dict"], "payload")
 
 
 def ffd_model_fn(lattice=DEFAULT_LATTICE):

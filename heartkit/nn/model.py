@@ -17,6 +17,7 @@ from .._log import get_logger
 from ..errors import FileFormatError, InputError, MismatchError
 from ._trunk import build_trunk, graph_operator, check_image, encode, part_counts
 from .config import ModelConfig
+from .weights import load_weights
 from .device import default_device
 from .graph import scaled_laplacian
 from .timing import null_timer
@@ -266,10 +267,7 @@ class HeartDeformNet(nn.Module):
                 f"not {space.hash()} (load the space file saved with the run)"
             )
         model = cls(ModelConfig.from_dict(payload["config"]), space, device=device)
-        try:
-            model.load_state_dict(payload["state_dict"])
-        except RuntimeError as e:
-            raise FileFormatError(f"payload: state_dict does not fit the config ({e})") from None
+        load_weights(model, payload["state_dict"], "payload")
         hc = payload.get("handle_counts")
         if hc and tuple(hc) != model.handle_counts:
             model.set_handles(hc)

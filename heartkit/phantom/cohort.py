@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger, progress
-from ..errors import InputError, OutputExistsError
+from ..errors import InputError, OutputExistsError, as_number
 from ..io import atomic_dir, atomic_write_json
 from ..io.layout import MANIFEST, SUBJECT, phase_name
 from . import params as P
@@ -172,10 +172,7 @@ def write_cohort(out, n: int, size: int = 64, modality: str = "ct", seed: int = 
         if spacing is not None:
             raise InputError("fov_mm: cannot be combined with spacing (the field of view sets the spacing)")
 
-        try:
-            fov_mm = float(fov_mm)
-        except (TypeError, ValueError):
-            raise InputError(f"fov_mm: expected a number of mm, got {fov_mm!r}") from None
+        fov_mm = as_number(fov_mm, "fov_mm", "a number of mm")
         if not 100.0 <= fov_mm <= MAX_FOV_MM:
             raise InputError(f"fov_mm: must be between 100 and {MAX_FOV_MM:g} mm, got {fov_mm:g}")
         options["fov_mm"] = fov_mm

@@ -16,17 +16,14 @@ from __future__ import annotations
 
 import math
 
-from ..errors import InputError
+from ..errors import InputError, as_number
 
 __all__ = ["check_phase", "ed_fraction", "ventricle_ratio", "atrium_ratio"]
 
 
 def check_phase(phase) -> float:
     """Validate a cardiac phase: a finite number in ``[0, 1)``."""
-    try:
-        p = float(phase)
-    except (TypeError, ValueError):
-        raise InputError(f"phase: expected a number in [0, 1), got {phase!r}") from None
+    p = as_number(phase, "phase", "a number in [0, 1)")
     if not (math.isfinite(p) and 0.0 <= p < 1.0):
         raise InputError(f"phase: expected a number in [0, 1), got {phase!r}")
     return p

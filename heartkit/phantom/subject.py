@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger
-from ..errors import InputError
+from ..errors import InputError, as_number
 from ..geometry import label_surfaces, voxel_count_volumes
 from ..io.layout import IMAGE, LABEL, SUBJECT, TRUTH
 from ..labels import STRUCTURES
@@ -177,10 +177,7 @@ def field_center(seed, fov_mm: float, torso: dict) -> np.ndarray:
 def _check_spacing(spacing, size: int, fov_mm: float = P.FOV_MM) -> float:
     if spacing is None:
         return fov_mm / (size - 1)
-    try:
-        s = float(spacing)
-    except (TypeError, ValueError):
-        raise InputError(f"spacing: expected a positive number of mm, got {spacing!r}") from None
+    s = as_number(spacing, "spacing", "a positive number of mm")
     if not (np.isfinite(s) and s > 0):
         raise InputError(f"spacing: must be a positive number of mm, got {spacing!r}")
     return s

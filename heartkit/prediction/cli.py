@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import InputError, MissingFileError
 from ..io.layout import IMAGE, phase_folders, phase_name
+from ..io.reading import existing
 from ..io.nifti import read_nifti_header
 from ..io.output import add_output_flags
 from .predictor import FIT_MODES
@@ -56,9 +57,7 @@ def _cases(inputs) -> list[tuple[str, Path, str]]:
     """(name, path, kind) with kind 'image', 'series' or 'series4d'."""
     out = []
     for s in inputs:
-        p = Path(s)
-        if not p.exists():
-            raise MissingFileError(f"{p}: no such file or folder")
+        p = existing(s)
         if p.is_file():
             nd = len(read_nifti_header(p).shape)
             name = p.name.replace(".nii.gz", "").replace(".nii", "")

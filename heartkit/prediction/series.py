@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import FileFormatError, InputError, MismatchError, MissingFileError
 from ..io.layout import IMAGE, phase_folders
+from ..io.reading import existing
 from ..io.nifti import read_nifti_header
 
 __all__ = ["SeriesInfo", "check_series", "AFFINE_TOL_MM"]
@@ -84,9 +85,7 @@ def check_series(source, image: str = IMAGE, min_phases: int = 2) -> SeriesInfo:
         MismatchError: a phase whose shape or affine differs from the first phase's.
         InputError: a folder with fewer than ``min_phases`` phases.
     """
-    source = Path(source)
-    if not source.exists():
-        raise MissingFileError(f"{source}: no such file or folder")
+    source = existing(source)
     if source.is_dir():
         phases = _phase_dirs(source, image)
         if not phases:

@@ -8,6 +8,7 @@ import torch
 from torch import nn
 
 from ..errors import FileFormatError
+from ..nn.weights import load_weights
 from .coarse import COARSE_SIZE
 from ..frames import Cube
 from ..nn.checkpoint import read_torch_file
@@ -107,9 +108,6 @@ def load_localiser(path) -> tuple[Localiser, dict]:
     if not isinstance(ck, dict) or ck.get("format") != LOCALISER_FORMAT:
         raise FileFormatError(f"{path}: not a heartkit localiser (expected format {LOCALISER_FORMAT!r})")
     m = Localiser(**ck["config"])
-    try:
-        m.load_state_dict(ck["state_dict"])
-    except RuntimeError as e:
-        raise FileFormatError(f"{path}: weights do not fit the localiser's config ({e})") from None
+    load_weights(m, ck["state_dict"], str(path), "the localiser's config")
     m.eval().fuse()
     return m, {k: v for k, v in ck.items() if k not in ("state_dict",)}

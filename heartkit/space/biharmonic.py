@@ -222,6 +222,30 @@ def _cholespy_solve(Aff, B):
     return X
 
 
+def free_system(A, handles):
+    """The constrained quadratic's linear system on the free rows (docs/method.md §3.1).
+
+    Args:
+        A: ``(n, n)`` sparse symmetric energy. handles: ``(c,)`` int64 vertex ids (the fixed rows).
+    Returns:
+        ``(free, A_ff, B)``: ``free`` ``(n - c,)`` int64 ids of the free vertices, ``A_ff`` their sparse block and
+        ``B = -A_fh`` ``(n - c, c)`` dense float64, so that ``A_ff W_f = B`` gives the free rows of ``W``.
+    """
+    is_free = np.ones(A.shape[0], bool)
+    is_free[handles] = False
+    free = np.flatnonzero(is_free)
+    Af = A[free]
+    return free, Af[:, free], -Af[:, handles].toarray()
+
+
+def assemble_weights(n: int, handles, free, X) -> np.ndarray:
+    """``W`` ``(n, c)`` float64 from the free rows ``X`` ``(n - c, c)``: identity on the handle rows."""
+    W = np.zeros((n, len(handles)))
+    W[handles, np.arange(len(handles))] = 1.0
+    W[free] = X
+    return W
+
+
 def biharmonic_coordinates(vertices, tets, handles, k: int = 2, solver: str = "heartkit", energy=None) -> np.ndarray:
     """Biharmonic (k=2) or triharmonic (k=3) coordinates of point handles on a tet mesh.
 
@@ -261,12 +285,7 @@ def biharmonic_coordinates(vertices, tets, handles, k: int = 2, solver: str = "h
     A = laplacian_energy(V, T, k) if energy is None else energy.tocsr()
     if A.shape != (len(V), len(V)):
         raise InputError(f"energy: expected a ({len(V)}, {len(V)}) matrix, got {A.shape}")
-    free = np.ones(len(V), bool)
-    free[h] = False
-    fi = np.flatnonzero(free)
-    Af = A[fi]
-    Aff = Af[:, fi]
-    rhs = -Af[:, h].toarray()
+    fi, Aff, rhs = free_system(A, h)
     t1 = time.perf_counter()
     if solver == "splu":
         import scipy.sparse.linalg as sla
@@ -281,9 +300,7 @@ def biharmonic_coordinates(vertices, tets, handles, k: int = 2, solver: str = "h
             if str(e).startswith("solver:"):
                 raise
             raise MeshError(f"tets: the biharmonic system is singular ({e}); is a piece of the tet mesh without handles?") from None
-    W = np.zeros((len(V), len(h)))
-    W[h, np.arange(len(h))] = 1.0
-    W[fi] = X
+    W = assemble_weights(len(V), h, fi, X)
     if not np.all(np.isfinite(W)):
         raise MeshError("tets: the biharmonic system is singular (disconnected tet mesh or vertices without tets?)")
     log.info(

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FileFormatError, InputError, MismatchError, MissingFileError
+from ..errors import FileFormatError, InputError, MismatchError
+from ..io.reading import read_with
 from ..template.core import Template
 from ..frames import Cube
 from ..io.atomic import atomic_path
@@ -156,10 +157,8 @@ class DeformationSpace:
         """
 
         path = Path(path)
-        if not path.exists():
-            raise MissingFileError(f"{path}: no such deformation-space file")
+        z = read_with(path, lambda p: np.load(p, allow_pickle=False), "deformation-space file")
         try:
-            z = np.load(path, allow_pickle=False)
             files = set(z.files)
             need = {"vertices", "faces", "region", "counts", "template_hash"}
             if not need <= files:

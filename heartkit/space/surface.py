@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import InputError, MeshError
 from .._log import get_logger
-from .biharmonic import check_handles
+from .biharmonic import assemble_weights, check_handles, free_system
 from .cholesky import SparseCholesky
 
 log = get_logger(__name__)
@@ -70,15 +70,9 @@ def surface_biharmonic_coordinates(vertices, faces, handles, k: int = 2) -> np.n
     if len(h) == 0:
         raise InputError("handles: need at least one handle")
     A = surface_energy(V, faces, k)
-    free = np.ones(len(V), bool)
-    free[h] = False
-    fi = np.flatnonzero(free)
-    Af = A[fi]
+    fi, Aff, B = free_system(A, h)
     try:
-        X = SparseCholesky(Af[:, fi], V[fi]).solve(-Af[:, h].toarray())
+        X = SparseCholesky(Aff, V[fi]).solve(B)
     except InputError:
         raise MeshError("faces: the surface system is singular (a connected component without a handle?)") from None
-    W = np.zeros((len(V), len(h)))
-    W[h, np.arange(len(h))] = 1.0
-    W[fi] = X
-    return W
+    return assemble_weights(len(V), h, fi, X)

@@ -1,16 +1,7 @@
 """Build a whole-heart :class:`~heartkit.template.Template` from a label volume.
 
-Per structure (Kong & Shadden 2022; :func:`~heartkit.template.surface.structure_surface`):
-
-1. the structure's binary mask, largest connected component, lightly smoothed
-   (Gaussian, ``mask_sigma`` voxels) and padded so that a structure cut by the
-   volume border still closes (with a flat end: where vessel caps grow);
-2. marching cubes at level 0.5 (scikit-image), mapped to world mm by the affine;
-3. windowed-sinc smoothing (``vtkWindowedSincPolyDataFilter`` through pyvista's
-   ``smooth_taubin``, ``smooth_iterations`` iterations);
-4. quadric decimation (``vtkQuadricDecimation``) to ``target_vertices``
-   vertices; libigl's ``qslim`` is the fallback should VTK's result not be a
-   closed manifold;
+Per structure (Kong & Shadden 2022), the mask -> marching cubes -> windowed-sinc smoothing -> decimation
+chain of :func:`~heartkit.template.surface.structure_surface` (its docstring gives each step);
 
 then the structures are assembled (vertex blocks in label order 1..7), the
 assembled mesh is smoothed once more, every structure is checked (closed,

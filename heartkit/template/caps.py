@@ -32,7 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from .._log import get_logger
-from ..errors import FileFormatError, InputError, MissingFileError
+from ..errors import FileFormatError, InputError, as_number
+from ..io.reading import read_yaml
 from ..frames import original01_to_world, world_to_grid
 from ..geometry import face_adjacency, face_normals, face_rings, plane_distance
 from ..labels import LABELS, STRUCTURES
@@ -53,10 +54,7 @@ def _region(value, where: str) -> int:
         if value.strip().lower() not in by_name:
             raise FileFormatError(f"{where}: region {value!r} is not a structure name ({', '.join(LABELS)}) or label 1..7")
         return by_name[value.strip().lower()]
-    try:
-        r = int(value)
-    except (TypeError, ValueError):
-        raise FileFormatError(f"{where}: region {value!r} is not an integer label") from None
+    r = as_number(value, f"{where}: region", "an integer label", int, FileFormatError)
     if r not in STRUCTURES:
         raise FileFormatError(f"{where}: region {r} is not a structure label (1..7)")
     return r
@@ -96,15 +94,8 @@ def read_cap_centers(path) -> list[dict]:
         MissingFileError, FileFormatError naming the file and the entry (not YAML, wrong layout,
         unknown frame or region, non-finite numbers, a name used twice).
     """
-    import yaml
-
     path = Path(path)
-    if not path.exists():
-        raise MissingFileError(f"{path}: no such file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except Exception as e:
-        raise FileFormatError(f"{path}: not readable YAML ({type(e).__name__}: {e})") from None
+    data = read_yaml(path, "caps file (YAML)")
     if not isinstance(data, dict):
         raise FileFormatError(f"{path}: expected a mapping ('frame' and 'caps', or region -> list of [x, y, z] centres)")
     data = dict(data)

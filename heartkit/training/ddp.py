@@ -18,6 +18,7 @@ import torch
 
 from .._log import get_logger
 from ..errors import InputError
+from ..nn.device import named_device
 
 log = get_logger(__name__)
 
@@ -51,13 +52,8 @@ def pick_device(name: str = "auto", local_rank: int = 0) -> torch.device:
         if torch.cuda.is_available():
             return torch.device(f"cuda:{local_rank % torch.cuda.device_count()}")
         return torch.device("cpu")
-    try:
-        dev = torch.device(name)
-    except RuntimeError as e:
-        raise InputError(f"train.device: not a device name ({name!r}: {e})") from None
+    dev = named_device(name, "train.device")
     if dev.type == "cuda":
-        if not torch.cuda.is_available():
-            raise InputError(f"train.device: {name!r} asked for, but CUDA is not available")
         if dev.index is None:
             dev = torch.device(f"cuda:{local_rank % torch.cuda.device_count()}")
     return dev

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, check_choices
 from .offline import live_frontend, offline_trame
 from .report import image_bytes, save_screenshot
 
@@ -112,10 +112,7 @@ def structure_plotter(meshes, views=("anterior",), scalars: str | None = "Region
     import pyvista as pv
 
     meshes = _as_list(meshes)
-    views = [views] if isinstance(views, str) else list(views)
-    for v in views:
-        if v not in VIEWS:
-            raise InputError(f"views: unknown view {v!r} (known: {list(VIEWS)})")
+    views = check_choices(views, VIEWS, "views", "view")
     colors = STRUCTURE_COLORS if colors is None else colors
     if mesh_colors is not None and len(mesh_colors) != len(meshes):
         raise InputError(f"mesh_colors: expected {len(meshes)} colours, got {len(mesh_colors)}")

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, check_choices
 from .render import STRUCTURE_COLORS
 from .report import DPI, save_figure
 from ..frames import reorient, voxel_to_world, world_to_voxel
@@ -114,10 +114,7 @@ def slice_figure(image, labels=None, affine=None, index=None, planes=PLANES, win
         raise InputError(f"image: expected a 3D volume, got shape {ref.shape}")
     if vol is not None and lab is not None and vol.shape != lab.shape:
         raise InputError(f"labels: shape {lab.shape} differs from the image's {vol.shape}")
-    planes = [planes] if isinstance(planes, str) else list(planes)
-    for p in planes:
-        if p not in PLANES:
-            raise InputError(f"planes: unknown plane {p!r} (known: {list(PLANES)})")
+    planes = check_choices(planes, PLANES, "planes", "plane")
     if affine is not None and not _is_ras(affine):  # any axis codes are shown in the radiological RAS layout
 
         old = np.asarray(affine, np.float64)
