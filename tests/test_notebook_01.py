@@ -15,14 +15,9 @@ from nbrun import run_checked
 SMALL = {"SIZE": 40, "PHASES": 6, "N_POPULATION": 300}
 
 
-def _run(name):
-    nb, outs, text = run_checked(name, SMALL)
-    return outs, text
-
-
 @pytest.mark.notebook
 def test_notebook_01_runs():
-    outs, text = _run("01_synthetic_hearts.ipynb")
+    _, outs, text = run_checked("01_synthetic_hearts.ipynb", SMALL)
     assert "size 40^3" in text  # the injected parameters were used
     m = re.search(r"LV EF measured = ([0-9.]+) \(drawn ([0-9.]+)\)", text)
     assert m and abs(float(m.group(1)) - float(m.group(2))) < 0.06  # the labels follow the drawn cycle
@@ -39,7 +34,7 @@ def test_notebook_01_runs():
 
 @pytest.mark.notebook
 def test_notebook_01_solutions_run():
-    outs, text = _run("solutions/01_synthetic_hearts_solutions.ipynb")
+    _, outs, text = run_checked("solutions/01_synthetic_hearts_solutions.ipynb", SMALL)
     # exercise 1: V_ES = V_ED (1 - EF) holds on the label map
     m = re.search(r"relative error of the prediction from the measured ED volume: ([0-9.]+)%", text)
     assert m and float(m.group(1)) < 3.0

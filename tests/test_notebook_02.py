@@ -15,15 +15,9 @@ from nbrun import number as _number, run_checked
 SMALL = {"SIZE": 128, "TARGET_VERTICES": 400, "SMOOTH_ITERATIONS": 20}
 
 
-def _run(name):
-    """Run a notebook with the small parameters: ``(outputs, text)``, no error output allowed."""
-    nb, outs, text = run_checked(name, SMALL)
-    return outs, text
-
-
 @pytest.mark.notebook
 def test_notebook_02_runs_and_its_checks_hold():
-    outs, text = _run("02_building_a_template.ipynb")
+    _, outs, text = run_checked("02_building_a_template.ipynb", SMALL)
     # the injected parameters were used
     assert "decimated: 400 vertices (target 400)" in text
     # one structure by hand = the library's structure_surface, a closed genus-0 surface
@@ -49,7 +43,7 @@ def test_notebook_02_runs_and_its_checks_hold():
 
 @pytest.mark.notebook
 def test_notebook_02_solutions_run():
-    outs, text = _run("solutions/02_building_a_template_solutions.ipynb")
+    _, outs, text = run_checked("solutions/02_building_a_template_solutions.ipynb", SMALL)
     # exercise 1: a wider blur shrinks the aorta by a few per cent, as the curvature estimate predicts
     m = re.search(r"Ao: sigma 0.75 -> 1.5 predicted ([+-][0-9.]+) mL .*measured ([+-][0-9.]+) mL", text)
     assert m and float(m.group(2)) < 0 and abs(float(m.group(1)) - float(m.group(2))) < 0.5 * abs(float(m.group(2)))

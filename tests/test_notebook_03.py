@@ -15,10 +15,6 @@ from nbrun import run_checked
 SMALL = {"LINE_NODES": 161, "GRID": 21, "SUBDIVISIONS": 2, "MAX_TET_VOLUME": 0.01, "N_HANDLES": 16}
 
 
-def _run(name):
-    nb, outs, text = run_checked(name, SMALL)
-    return outs, text
-
 
 FLOAT = r"([-+0-9.e]+)"
 
@@ -62,7 +58,7 @@ def _num(label, text):
 
 @pytest.mark.notebook
 def test_notebook_03_runs_and_agrees_with_heartkit():
-    outs, text = _run("03_biharmonic_from_scratch.ipynb")
+    _, outs, text = run_checked("03_biharmonic_from_scratch.ipynb", SMALL)
     assert "16 handles" in text and "161 nodes" in text and "21x21 nodes" in text  # the injected parameters
     _intuition(text)
     # the energy assembled in the notebook is heartkit's, term for term, for k = 2 and k = 3
@@ -94,7 +90,7 @@ def test_notebook_03_runs_and_agrees_with_heartkit():
 
 @pytest.mark.notebook
 def test_notebook_03_solutions_run():
-    outs, text = _run("solutions/03_biharmonic_from_scratch_solutions.ipynb")
+    _, outs, text = run_checked("solutions/03_biharmonic_from_scratch_solutions.ipynb", SMALL)
     # exercise 1: twice the handles, a smaller support and less far displacement
     rows = re.findall(r"handles: support of the tip weight ([0-9.]+)%, largest displacement more than 0.6 "
                       r"from the tip ([0-9.]+)", text)

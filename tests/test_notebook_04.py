@@ -22,14 +22,9 @@ TABLES = {"parameters": '{"tet_vertices": TET_VERTICES, "k3_counts": list(K3_COU
           "lv_swap": '{"linear_precision": lv_space.meta["linear_precision"], "same_P_diff_mm": swap_diff}'}
 
 
-def _run(name, capture=None):
-    nb, outs, text = run_checked(name, SMALL, capture=capture)
-    return nb, outs, text
-
-
 @pytest.mark.notebook
 def test_notebook_04_runs():
-    nb, outs, text = _run("04_exploring_handle_deformation.ipynb", capture=TABLES)
+    nb, outs, text = run_checked("04_exploring_handle_deformation.ipynb", SMALL, capture=TABLES)
     pngs = [o for o in outs if "image/png" in o.get("data", {})]
     # pictures: the explorer, two comparison figures, the LV swap (the original release's LV template is
     # interoperability, tested in tests/test_space_shared.py)
@@ -62,7 +57,7 @@ def test_notebook_04_runs():
 
 @pytest.mark.notebook
 def test_notebook_04_solutions_run():
-    nb, outs, text = _run("solutions/04_exploring_handle_deformation_solutions.ipynb")
+    nb, outs, text = run_checked("solutions/04_exploring_handle_deformation_solutions.ipynb", SMALL)
     # exercise 1: k = 3 spreads further than k = 2; the apex handle is the apex vertex
     r = {int(k): (float(a), float(b), float(w)) for k, a, b, w in
          re.findall(r"k=(\d), 75 handles: moved ([0-9.]+) %, far ([0-9.]+) mm, grad [0-9.]+, W\[apex, handle\] ([0-9.]+)", text)}

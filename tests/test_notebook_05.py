@@ -15,11 +15,6 @@ from nbrun import number as _number, run_checked
 SMALL = {"SIZE": 32, "COUNTS": (25, 100), "SLIDER_STEPS": 4, "THREADS": 1}
 
 
-def _run(name, parameters):
-    nb, outs, text = run_checked(name, parameters)
-    return nb, outs, text
-
-
 def _slider_picture(nb, slider_model: str) -> bytes:
     """The PNG of the notebook's ``ipywidgets.Image`` (asserting a ``slider_model`` widget is there too)."""
     state = nb.metadata["widgets"]["application/vnd.jupyter.widget-state+json"]["state"]
@@ -45,7 +40,7 @@ def _table(text: str) -> dict:
 
 @pytest.mark.notebook
 def test_notebook_05_runs_and_its_checks_hold():
-    nb, outs, text = _run("05_inside_the_network.ipynb", SMALL)
+    nb, outs, text = run_checked("05_inside_the_network.ipynb", SMALL)
     # the injected parameters were used: the smaller handle sets
     assert "handle sets [25, 100]" in text
     # the template as its own ground truth: the point and normal terms are 0
@@ -93,7 +88,7 @@ def test_notebook_05_runs_and_its_checks_hold():
 
 @pytest.mark.notebook
 def test_notebook_05_solutions_run():
-    _, outs, text = _run("solutions/05_inside_the_network_solutions.ipynb", {"COUNTS": (25, 100), "SIZE": 32, "THREADS": 1})
+    _, outs, text = run_checked("solutions/05_inside_the_network_solutions.ipynb", {"COUNTS": (25, 100), "SIZE": 32, "THREADS": 1})
     # exercise 1: only the middle axis survives the unflipped order
     err = {a: (float(s), float(n)) for a, s, n in
            re.findall(r"channel ([ijk]): sample_features error ([0-9.e+-]+), unflipped grid_sample error ([0-9.]+)", text)}

@@ -14,14 +14,9 @@ from nbrun import number as _number, run_checked
 SMALL = {"TRAIN_CASES": 2, "VAL_CASES": 0, "SIZE": 32, "EPOCHS": 8, "MINUTES": None, "THREADS": 1}
 
 
-def _run(name, parameters=None):
-    nb, outs, text = run_checked(name, parameters)
-    return outs, text
-
-
 @pytest.mark.notebook
 def test_notebook_06_runs_and_the_loss_falls():
-    outs, text = _run("06_training_on_a_cpu.ipynb", SMALL)
+    _, outs, text = run_checked("06_training_on_a_cpu.ipynb", SMALL)
     # a sample: image and occupancy on the 64^3 view cube, points in the grid frame
     assert re.search(r"^image +\(1, 64, 64, 64\)", text, flags=re.M)
     lo, hi = (float(x) for x in re.search(r"^gt_points .*range \[([-\d.]+), ([-\d.]+)\]", text, flags=re.M).groups())
@@ -51,7 +46,7 @@ def test_notebook_06_runs_and_the_loss_falls():
 
 @pytest.mark.notebook
 def test_notebook_06_solutions_run():
-    outs, text = _run("solutions/06_training_on_a_cpu_solutions.ipynb")
+    _, outs, text = run_checked("solutions/06_training_on_a_cpu_solutions.ipynb")
     # exercise 1: without the cap terms the caps do not flatten
     m = re.search(r"coplanar last / first: ([\d.]+) with the cap terms, ([\d.]+) without", text)
     assert m and float(m.group(1)) < 0.9 and float(m.group(2)) > float(m.group(1)) + 0.2, m and m.group(0)

@@ -17,14 +17,9 @@ from nbrun import run_checked
 SMALL = {"CASES_PER_SPLIT": {"ct": 2, "mr": 1, "ct_cropped": 1}, "KINDS": ("S",), "WIDE_SIZE": 64, "THREADS": 1}
 
 
-def _run(name, parameters=None):
-    nb, outs, text = run_checked(name, parameters)
-    return nb, outs, text
-
-
 @pytest.mark.notebook
 def test_notebook_07_runs_and_its_metrics_are_consistent():
-    nb, outs, text = _run("07_evaluating_meshes.ipynb", SMALL)
+    nb, outs, text = run_checked("07_evaluating_meshes.ipynb", SMALL)
     # the injected case counts were used
     assert "4 images meshed" in text
     # the paper-style tables: a WH column and a whole-heart Dice for CT, MR and cropped CT
@@ -75,7 +70,7 @@ def test_notebook_07_runs_and_its_metrics_are_consistent():
 
 @pytest.mark.notebook
 def test_notebook_07_solutions_run():
-    _, outs, text = _run("solutions/07_evaluating_meshes_solutions.ipynb", {"THREADS": 1})
+    _, outs, text = run_checked("solutions/07_evaluating_meshes_solutions.ipynb", {"THREADS": 1})
     # exercise 1: the normal form of a cone is sin a, its centroid form 0; an oblique axis gives 1 - cos b
     rows = re.findall(r"^\| (\d+)° \| (\d+)° \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \|$", text, flags=re.M)
     assert len(rows) == 5
