@@ -65,7 +65,11 @@ def test_notebook_07_runs_and_its_metrics_are_consistent():
     # the wide field: meshing the heart region beats meshing the whole field
     m = re.search(r"whole-heart Dice: whole field ([\d.]+), heart region ([\d.]+)", text)
     assert m and float(m.group(2)) > float(m.group(1))
-    assert sum("image/png" in o.get("data", {}) for o in outs) >= 7
+    # the localiser, step by step: a 48^3 input, a 24^3 probability that finds the heart
+    m = re.search(r"localiser: input \((\d+), \d+, \d+\) .*output \((\d+), \d+, \d+\); peak heart probability ([\d.]+), "
+                  r"(\d+) output voxels above 0.5", text)
+    assert m and int(m.group(2)) * 2 == int(m.group(1)) and float(m.group(3)) > 0.5 and int(m.group(4)) > 0, m
+    assert sum("image/png" in o.get("data", {}) for o in outs) >= 8
 
 
 @pytest.mark.notebook

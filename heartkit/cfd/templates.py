@@ -356,7 +356,6 @@ def build_simulation_template(kind: str, base: Template | None = None, spacing_m
     """
     import igl
 
-
     if kind not in SIM_KINDS:
         raise InputError(f"kind: expected one of {SIM_KINDS}, got {kind!r}")
     base = base if base is not None else default_template("wh")

@@ -43,8 +43,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     import json
 
-
-
     phase = args.phase
     if phase is not None and phase != "random":
         try:

@@ -20,7 +20,6 @@ def _load_folder(folder: Path):
     """(image, labels, affine, truth mesh, modality) of a subject folder."""
     import json
 
-
     if not (folder / IMAGE).exists():
         raise MissingFileError(f"{folder}: no {IMAGE} (not a subject folder)")
     img, aff = read_nifti(folder / IMAGE)

@@ -104,7 +104,6 @@ def _roi_figure(path, source, prediction) -> None:
 
 def run(args) -> int:
 
-
     roi = parse_roi(args.roi)
     cases = _cases(args.inputs)
     pred = Predictor.from_checkpoint(args.checkpoint, space=args.space, localiser=args.localiser, fit=args.fit)

@@ -52,7 +52,6 @@ def prepare_array(image, affine, size: int, modality: str | None = None, name: s
     """
     import torch
 
-
     a = np.asarray(image)
     if a.ndim != 3:
         raise InputError(f"{name}: expected a 3D image, got {a.ndim}D with shape {a.shape}")

@@ -112,7 +112,6 @@ def locate_heart(localiser, image, affine, modality: str, name: str = "image") -
     """
     import torch
 
-
     t0 = time.perf_counter()
     a = np.asarray(image)
     cube = coarse_cube(a.shape, affine, localiser.size)

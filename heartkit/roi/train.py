@@ -63,7 +63,6 @@ def _sample(args):
 def _evaluate(model, samples) -> dict:
     import torch
 
-
     errs, dice = [], []
     model.eval()
     with torch.no_grad():
@@ -96,7 +95,6 @@ def train_localiser(out, n: int = 200, seed: int = 900000, minutes: float = 6.0,
         the metadata written with the weights (``"trained"``: steps, seconds, held-out numbers).
     """
     import torch
-
 
     if int(n) < 10:
         raise InputError(f"n: the localiser needs at least 10 subjects, got {n}")

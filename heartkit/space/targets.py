@@ -47,7 +47,6 @@ def surface_targets(mesh, cube: Cube, structures=None, max_points: int | None = 
     """
     import pyvista as pv
 
-
     m = read_mesh(mesh) if not isinstance(mesh, pv.DataSet) else mesh
     if "RegionId" not in m.cell_data:
         raise InputError("mesh: needs a cell array 'RegionId' (structure label of each face)")

@@ -63,7 +63,6 @@ def case_figure(models: dict, evals: dict, folder: Path, modality: str, path: Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-
     picks = pick_cases(evals["ours"], modality)
     if not picks:
         return None

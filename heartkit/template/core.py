@@ -139,7 +139,6 @@ def template_from_polydata(mesh, name: str = "template", source: str = "mesh") -
     """
     import json
 
-
     if not mesh.is_all_triangles:
         mesh = mesh.triangulate()
     pts, faces = polydata_arrays(mesh)
@@ -175,7 +174,6 @@ def read_template(path) -> Template:
     """Read a template ``.vtp`` (heartkit's or the original's ``wh_template.vtp``) into the grid frame."""
     from pathlib import Path
 
-
     return template_from_polydata(read_mesh(path), name=Path(path).stem, source=str(path))
 
 
@@ -194,7 +192,6 @@ def read_any_template(path):
     (no ``heartkit_frame`` field: the original's ``[0, 1]`` frame, mapped by ``2 x - 1``).
     """
     from pathlib import Path
-
 
     mesh = read_mesh(path)
     if "RegionId" not in mesh.point_data and "RegionId" not in mesh.cell_data:

@@ -57,7 +57,6 @@ def build_data(cfg: dict, seed: int, info: ddp.DistInfo):
     """``(train_ds, val_ds or None, sampler)``: the datasets of ``cfg["data"]`` and this rank's sampler."""
     from torch.utils.data import DistributedSampler
 
-
     d = cfg["data"]
     common = dict(size=d["size"], modality=d["modality"], cache_dir=d["cache_dir"], image_name=d["image_name"],
                   label_name=d["label_name"], truth_name=d["truth_name"], max_points=d["max_points"], fit=d["fit"])

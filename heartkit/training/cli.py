@@ -86,7 +86,6 @@ def main(argv=None) -> int:
     """``python -m heartkit.training.cli ...``: the train subcommand alone (what ``--nproc`` starts under torchrun)."""
     import logging
 
-
     p = argparse.ArgumentParser(prog="heartkit train", description=__doc__.strip().splitlines()[0])
     configure(p)
     args = p.parse_args(argv)

@@ -31,7 +31,6 @@ def export_run(run_dir, dest, metrics: dict, extras=(), keep=("README.md", "loca
     """
     import torch
 
-
     run_dir, dest = Path(run_dir), Path(dest)
     payload = read_checkpoint(run_dir / checkpoint)
     model = {k: payload[k] for k in MODEL_KEYS if k in payload}

@@ -32,7 +32,6 @@ def config_diff(theirs: dict | None, ours: dict | None) -> dict:
     """
     from dataclasses import fields
 
-
     if not isinstance(theirs, dict) or not isinstance(ours, dict):
         return {}
     defaults = json_safe({f.name: f.default for f in fields(ModelConfig)})

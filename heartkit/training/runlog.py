@@ -27,7 +27,6 @@ def write_log(history: list[dict], out: Path) -> None:
     import csv
     import io
 
-
     cols: list[str] = []
     for row in history:
         cols += [k for k in row if k not in cols]

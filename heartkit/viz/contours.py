@@ -29,7 +29,6 @@ def contour_figure(image, truth_labels, pred_labels, index=None, window=None, mo
     """
     import matplotlib.pyplot as plt
 
-
     img = np.asarray(image, dtype=np.float32)
     t = np.asarray(truth_labels)
     p = np.asarray(pred_labels)

@@ -514,6 +514,41 @@ cells = [
     show_figure(fig)
     """),
     md(r"""
+    ### Inside the coarse pass: the localiser
+
+    The localiser is a segmentation network too, a small one: it sees the whole field at $48^3$ (here 350 mm, so
+    about 7 mm voxels), where the heart is a blob of a few thousand voxels, and answers one question per output
+    voxel, *heart or not?*, as a probability $p_v = \sigma(z_v)$ on a $24^3$ grid. It was trained on its own phantoms
+    of every field of view (160-400 mm, `heartkit localiser`; `pretrained/localiser.pt`) with the same Dice +
+    cross-entropy as the segmentation head of notebook 06. Its output is all the fine pass needs: the centre
+    $\hat c$ above. Below, the same steps `locate_heart` takes, one by one.
+    """),
+    code(r"""
+    import torch
+
+    from heartkit.data import normalize_intensity
+    from heartkit.roi import coarse_cube, coarse_volume, load_localiser
+
+    localiser, _ = load_localiser(ROOT / "pretrained" / "localiser.pt")
+    cube48 = coarse_cube(wide.image.shape, wide.affine, localiser.size)     # the whole field on one cube
+    x48 = coarse_volume(normalize_intensity(wide.image, "ct"), wide.affine, cube48)
+    with torch.no_grad():
+        prob = torch.sigmoid(localiser(torch.from_numpy(np.ascontiguousarray(x48))[None, None]))[0, 0].numpy()
+    print(f"localiser: input {x48.shape} ({float(np.mean(cube48.spacing)):.1f} mm voxels), output {prob.shape}; "
+          f"peak heart probability {prob.max():.2f}, {int((prob > 0.5).sum())} output voxels above 0.5")
+
+    k = int(np.argmax(prob.sum((0, 1))))                  # the output slice with the most heart
+    fig, axs = plt.subplots(1, 2, figsize=(8, 3.8))
+    axs[0].imshow(x48[:, :, min(2 * k, x48.shape[2] - 1)].T, cmap="gray", origin="lower")
+    axs[0].set_title(f"its input: the whole field at {x48.shape[0]}^3", fontsize=9)
+    im = axs[1].imshow(prob[:, :, k].T, cmap="magma", origin="lower", vmin=0, vmax=1)
+    axs[1].set_title(f"its output: heart probability at {prob.shape[0]}^3", fontsize=9)
+    for a in axs:
+        a.set_xticks([]); a.set_yticks([])
+    fig.colorbar(im, ax=axs[1], fraction=0.046)
+    show_figure(fig)
+    """),
+    md(r"""
     ## What to take away
 
     * Dice compares volumes on the image grid; Hausdorff and ASSD compare surfaces, and a distance map shows where.
