@@ -20,7 +20,7 @@ from common import before_you_start, clock_end, clock_start, SETUP_COURSE, apply
 #: citations of docs/method.md, filled into the markdown cells by ``_cite``
 CITES = {"{M_METRICS}": cite("metrics"), "{M_DICE}": cite("dice"), "{M_DIST}": cite("hausdorff"),
          "{M_CAPQ}": cite("cap quality"), "{M_SELF}": cite("self-intersection"), "{M_4D}": cite("4D"),
-         "{M_ROI}": cite("region of interest"), "{M_INFERENCE}": cite("inference"), "{M_SWAP}": cite("template swap"),
+         "{M_ROI}": cite("region of interest"), "{M_INFERENCE}": cite("inference"), "{M_SWAP}": cite("template swap"), "{M_FIT}": cite("segment, then fit"),
          "{M_STUDY}": "docs/study.md"}
 
 
@@ -98,7 +98,9 @@ cells = [
     the cube, so every mesh comes back in the image's world millimetres with the template's ids
     (`RegionId`, cap `Face_ID`, wall `Side_ID`). `Prediction.write` saves each block's two meshes, $V = W P$
     (`mesh_block3.vtp`, smooth by construction) and $S$ (`mesh_S_block3.vtp`, every vertex predicted), the
-    layout `heartkit evaluate` reads. The cropped CT cases have a slab of the image cut off, but their
+    layout `heartkit evaluate` reads. A model whose segmentation head predicts the 8 classes writes one block
+    more, `mesh_S_block4.vtp`: the template's handles fitted to its own segmentation (*segment, then fit*,
+    {M_FIT}), the mesh `heartkit predict` returns by default. The tables below score the last block written. The cropped CT cases have a slab of the image cut off, but their
     ground truth is the whole heart: the model has to complete what it cannot see.
     """),
     code(r"""
@@ -139,7 +141,7 @@ cells = [
     for split, cases in cases_of.items():
         rows = []
         for c in cases:     # one case folder at a time: CASES_PER_SPLIT may take only some of each split
-            rows += evaluate_dirs(PRED / split / c.name, c, blocks=(3,), kinds=KINDS)
+            rows += evaluate_dirs(PRED / split / c.name, c, blocks=(-1,), kinds=KINDS)
         rows_of[split] = rows
         table = summary_table(rows).replace("# Evaluation summary", f"### {SPLITS[split]}: {MODEL_NAME}", 1)
         display(Markdown(table.replace("\n## ", "\n#### ")))
@@ -192,7 +194,7 @@ cells = [
         return d
 
 
-    pred_surface = read_surface(PRED / split / case.name / "mesh_S_block3.vtp")
+    pred_surface = read_surface(sorted((PRED / split / case.name).glob("mesh_S_block*.vtp"))[-1])   # the last block
     d_pred = per_structure_distance(np.asarray(pred_mesh.points), np.asarray(pred_mesh.point_data["RegionId"]), truth)
     d_truth = per_structure_distance(np.asarray(truth_mesh.points), np.asarray(truth_mesh.point_data["RegionId"]), pred_surface)
     pred_mesh.point_data["distance_mm"] = d_pred

@@ -379,7 +379,8 @@ print("p03 label values now:", np.unique(raw[lab3]).tolist(), "-> normalize_labe
     `heartkit predict` meshes the held-out image with the pretrained model and with the fine-tuned one
     (`last.pt`). The cases were trained on whole, so the model reads the whole image (`--roi full`; notebook
     07 teaches the region of interest). Each writes the meshes of every block in world millimetres;
-    `mesh_S_block3.vtp` is the last block's mesh $S$. Both are scored against the held-out labels by the same
+    the last of them (`mesh_S_block3.vtp`, or `mesh_S_block4.vtp` when the model's 8-class head lets `predict`
+    fit the handles to its segmentation) is the mesh `heartkit predict` returns. Both are scored against the held-out labels by the same
     `evaluate_case`, next to the ceiling of section 3.
     """),
     code(r"""
@@ -390,7 +391,8 @@ print("p03 label values now:", np.unique(raw[lab3]).tolist(), "-> normalize_labe
         run = subprocess.run(cmd, capture_output=True, text=True)
         if run.returncode != 0:
             raise RuntimeError(run.stderr[-3000:])
-        return evaluate_case(out / "mesh_S_block3.vtp", ho_labels, ho_affine, metrics=["dice", "assd"], keep_labels=True)
+        last = sorted(out.glob("mesh_S_block*.vtp"))[-1]        # the last block written: the default mesh
+        return evaluate_case(last, ho_labels, ho_affine, metrics=["dice", "assd"], keep_labels=True)
 
 
     BEFORE = predict(PRETRAINED, WORK / "pred_pretrained")
