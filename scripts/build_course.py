@@ -85,18 +85,6 @@ def small_parameters(number: str, solutions: bool, work: Path) -> dict | None:
 
 
 # --------------------------------------------------------------------------- execution
-_RUNNER = r"""
-import sys, nbformat
-from nbclient import NotebookClient
-src, dst, timeout, cwd = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
-nb = nbformat.read(src, as_version=4)
-try:
-    NotebookClient(nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": cwd}}).execute()
-finally:
-    nbformat.write(nb, dst)
-"""
-
-
 @dataclass
 class Run:
     """One executed notebook: where it came from, the executed copy, how long it took, what went wrong."""
@@ -108,33 +96,13 @@ class Run:
     failures: list = field(default_factory=list)
 
 
-def _cell_failures(nb, injected: int | None) -> list:
-    """Errors, stderr and printed tracebacks in an executed notebook, one line each, naming the cell."""
-    out = []
-    for i, c in enumerate(nb.cells):
-        if c.cell_type != "code":
-            continue
-        where = f"cell {i} (id {c.get('id', '?')}" + (", counting the injected parameters cell)" if injected is not None
-                                                       and i > injected else ")")
-        for o in c.get("outputs", []):
-            if o.get("output_type") == "error":
-                tb = "\n".join(o.get("traceback", []))
-                tb = re.sub(r"\x1b\[[0-9;]*m", "", tb)
-                out.append(f"{where}: {o.get('ename')}: {o.get('evalue')}\n{tb[-3000:]}")
-            elif o.get("output_type") == "stream" and o.get("name") == "stderr":
-                out.append(f"{where}: wrote to stderr: {o.get('text', '')[:800]}")
-            elif "Traceback (most recent call last)" in o.get("text", ""):
-                out.append(f"{where}: printed a traceback: {o.get('text', '')[:800]}")
-    return out
-
-
 def execute(rel: str, scratch: Path, small: bool, timeout: int, env: dict) -> Run:
     """Run ``notebooks/<rel>`` from a copy in ``scratch`` (parameters injected with ``--small``)."""
     import nbformat
 
     sys.path.insert(0, str(TESTS))
     try:
-        from nbrun import guarded_env, inject_parameters, network_attempts
+        from nbrun import RUNNER, guarded_env, inject_parameters, network_attempts, problems
     finally:
         sys.path.remove(str(TESTS))
     run = Run(source=NOTEBOOKS / rel, rel=rel)
@@ -156,7 +124,7 @@ def execute(rel: str, scratch: Path, small: bool, timeout: int, env: dict) -> Ru
     nbformat.write(nb, src)
     netlog = scratch / f"network_{number}.log"
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", _RUNNER, str(src), str(dst), str(timeout), str(work)],
+    proc = subprocess.run([sys.executable, "-c", RUNNER, str(src), str(dst), str(timeout), str(work)],
                           env=guarded_env(env, netlog), capture_output=True, text=True, cwd=work)
     run.seconds = time.perf_counter() - t0
     if not dst.exists():
@@ -164,7 +132,7 @@ def execute(rel: str, scratch: Path, small: bool, timeout: int, env: dict) -> Ru
         return run
     run.executed = dst
     executed = nbformat.read(dst, as_version=4)
-    run.failures += _cell_failures(executed, injected)
+    run.failures += problems(executed, injected)
     if proc.returncode != 0 and not run.failures:
         run.failures.append(f"the runner failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}")
     run.failures += [f"tried the network: {line}" for line in network_attempts(netlog)]

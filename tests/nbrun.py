@@ -29,7 +29,8 @@ def network_attempts(log: Path) -> list:
     """The connection attempts the guard recorded in ``log`` (one message each)."""
     return log.read_text().splitlines() if log.exists() else []
 
-_RUNNER = r"""
+#: the child process that executes one notebook (nbclient), shared with scripts/build_course.py
+RUNNER = r"""
 import sys, nbformat
 from nbclient import NotebookClient
 src, dst, timeout, cwd = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
@@ -143,7 +144,7 @@ def run_notebook(name: str, timeout: int = 600, parameters: dict | None = None,
             src = Path(d) / ("in_" + path.name)
             nbformat.write(nb, src)
         out = Path(d) / path.name
-        proc = subprocess.run([sys.executable, "-c", _RUNNER, str(src), str(out), str(timeout), str(path.parent)],
+        proc = subprocess.run([sys.executable, "-c", RUNNER, str(src), str(out), str(timeout), str(path.parent)],
                               env=env, capture_output=True, text=True, timeout=timeout + 120)
         if proc.returncode != 0:
             raise NotebookError(f"{name} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}")
@@ -189,21 +190,28 @@ def number(pattern: str, text: str) -> float:
     return float(m.group(1))
 
 
-def problems(nb) -> list:
+def problems(nb, injected: int | None = None) -> list:
     """What a student must never see in an executed notebook: error outputs (tracebacks) and stderr streams.
 
-    Returns one line per offending output, naming the cell (its index among the notebook's cells)."""
+    Returns one line per offending output, naming the cell (its index and id; with ``injected``, the index of the
+    injected parameters cell, the note that later indices count it). Used by the tests and by
+    ``scripts/build_course.py``."""
+    import re
+
     out = []
     for i, c in enumerate(nb.cells):
         if c.cell_type != "code":
             continue
+        where = f"cell {i} (id {c.get('id', '?')}" + (", counting the injected parameters cell)"
+                                                       if injected is not None and i > injected else ")")
         for o in c.get("outputs", []):
             if o.get("output_type") == "error":
-                out.append(f"cell {i}: {o.get('ename')}: {o.get('evalue')}")
+                tb = re.sub(r"\x1b\[[0-9;]*m", "", "\n".join(o.get("traceback", [])))
+                out.append(f"{where}: {o.get('ename')}: {o.get('evalue')}\n{tb[-3000:]}")
             elif o.get("output_type") == "stream" and o.get("name") == "stderr":
-                out.append(f"cell {i}: stderr: {o.get('text', '')[:500]}")
+                out.append(f"{where}: wrote to stderr: {o.get('text', '')[:800]}")
             elif "Traceback (most recent call last)" in o.get("text", ""):
-                out.append(f"cell {i}: a traceback printed to stdout: {o.get('text', '')[:500]}")
+                out.append(f"{where}: printed a traceback: {o.get('text', '')[:800]}")
     return out
 
 

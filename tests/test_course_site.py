@@ -35,6 +35,7 @@ from urllib.parse import unquote, urlsplit
 
 import pytest
 
+from _browser import browser_tools, launch, need, no_browser
 from nbrun import ROOT
 
 BUILD_TIMEOUT = 1500  # s: the small build of every notebook and its solutions (about 10 min on 2 shared cores)
@@ -54,12 +55,6 @@ def _local_url(url: str) -> bool:
     host = (parts.hostname or "").lower()
     return host in ("localhost", "127.0.0.1", "::1") or host.startswith("127.")
 
-
-def _need(what: str, install: str):
-    msg = f"{what} is missing: install it with {install}, or set HEARTKIT_NO_BROWSER=1 to skip the browser test"
-    if os.environ.get("HEARTKIT_NO_BROWSER", "0") not in ("", "0"):
-        pytest.skip(msg)
-    pytest.fail(msg, pytrace=False)
 
 
 @pytest.fixture(scope="module")
@@ -116,14 +111,8 @@ def _expected_pages() -> list:
 @pytest.mark.slow
 @pytest.mark.timeout(BUILD_TIMEOUT + 300)  # make test's --timeout=900 is shorter than the build
 def test_course_site_offline_in_chromium(site, server):
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        _need("chromium", "`apt-get install -y chromium` (Debian)")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _need("playwright", "`pip install playwright` (the dev extra; no browser download is needed)")
-    if os.environ.get("HEARTKIT_NO_BROWSER", "0") not in ("", "0"):
+    chromium, sync_playwright = browser_tools()
+    if no_browser():
         pytest.skip("HEARTKIT_NO_BROWSER is set: the browser test is skipped on purpose")
 
     pages = sorted(str(p.relative_to(site)) for p in site.rglob("*.html"))
@@ -138,10 +127,7 @@ def test_course_site_offline_in_chromium(site, server):
                 problems.append(f"{rel}: a link to {href}, which is not in the site")
 
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(
-            executable_path=chromium, headless=True,
-            args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                  "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost, EXCLUDE 127.0.0.1"])
+        browser = launch(pw, chromium)
         try:
             context = browser.new_context(viewport={"width": 1280, "height": 900})
             current = {"page": ""}

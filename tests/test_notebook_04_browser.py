@@ -59,6 +59,7 @@ from urllib.parse import urlsplit
 
 import pytest
 
+from _browser import browser_tools, launch, need, no_browser
 from nbrun import ROOT, guarded_env, inject_parameters, network_attempts, problems
 
 NUMBERS = ("01", "02", "03", "04", "05", "06", "07", "08", "09", "10")
@@ -67,7 +68,6 @@ MIN_VIEWS = {"04": 1}  # trame views a notebook must show at least (0 when not l
 #: what a notebook's own test module injects besides its SMALL: the folders it writes to (here in ``work``)
 EXTRA = {"08": lambda work: {"OUT": str(work / "out")}}
 CELL_TIMEOUT = 900  # s: the longest a cell may run (the small parameters take ~30-120 s a notebook under nbclient)
-SKIP_HINT = "or set HEARTKIT_NO_BROWSER=1 to skip the browser test on purpose"
 BLANK_STD = 2.0  # grey levels: a view whose screenshot varies less than this shows nothing
 
 
@@ -100,16 +100,6 @@ def _parameters(number: str, work: Path) -> dict:
     return {**small, **EXTRA.get(number, lambda work: {})(work)}
 
 
-def _no_browser() -> bool:
-    return os.environ.get("HEARTKIT_NO_BROWSER", "0") not in ("", "0")
-
-
-def _need(what: str, install: str):
-    """Fail because ``what`` is missing (skip instead when HEARTKIT_NO_BROWSER=1 asks for it)."""
-    msg = f"{what} is missing: install it with {install}, {SKIP_HINT}"
-    if _no_browser():
-        pytest.skip(msg)
-    pytest.fail(msg, pytrace=False)
 
 
 def _free_port() -> int:
@@ -391,17 +381,11 @@ def jupyterlab_session(work: Path, notebook: str, parameters: dict, shots: Path 
     The server and the kernel run without ``HEARTKIT_FAST`` (live trame views) and with the network guard;
     Chromium resolves no host but this machine. On leaving, the browser and the server stop, and (when nothing
     failed) the test fails on any network attempt by the server, the kernel or the page."""
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        _need("chromium", "`apt-get install -y chromium` (Debian)")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _need("playwright", "`pip install playwright` (the dev extra; no browser download is needed)")
+    chromium, sync_playwright = browser_tools()
     jupyter = Path(sys.executable).with_name("jupyter")
     if not jupyter.exists() or shutil.which("jupyter-lab", path=str(jupyter.parent)) is None:
-        _need(f"jupyterlab (no jupyter lab next to {sys.executable})", "`pip install jupyterlab` (the notebooks extra)")
-    if _no_browser():
+        need(f"jupyterlab (no jupyter lab next to {sys.executable})", "`pip install jupyterlab` (the notebooks extra)")
+    if no_browser():
         pytest.skip(f"HEARTKIT_NO_BROWSER={os.environ['HEARTKIT_NO_BROWSER']}: the browser test is skipped on purpose")
     import nbformat
 
@@ -442,10 +426,7 @@ def jupyterlab_session(work: Path, notebook: str, parameters: dict, shots: Path 
     try:
         _wait_http(f"http://127.0.0.1:{port}/api/status?token={token}", lab, 60)
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(
-                executable_path=chromium, headless=True,
-                args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                      "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost, EXCLUDE 127.0.0.1"])
+            browser = launch(pw, chromium)
             try:
                 context = browser.new_context(viewport={"width": 1400, "height": 1000})
                 context.on("request", lambda r: _note(r.url))

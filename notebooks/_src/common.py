@@ -62,6 +62,22 @@ def before_you_start(prerequisites: str, first_run: str):
     """)
 
 
+def when_done(number: str, kept_for_exercises: bool = True, settable: bool = True):
+    """The course notebook's "When you are done" pair of cells: where its scratch folder ``WORK`` is and how to
+    remove it (never removed for the student: the exercises use it)."""
+    why = "; the exercises above use it, so it is kept" if kept_for_exercises else ""
+    where = " unless you set `WORK` in the parameters" if settable else ""
+    return [md(f"""
+    ## When you are done
+
+    Everything this notebook wrote sits in its own scratch folder, `WORK` (a temporary folder named
+    `heartkit_nb{number}_...`{where}){why}. Remove it when you no longer need it:
+    """), code("""
+    print("scratch folder:", WORK)
+    # shutil.rmtree(WORK)                            # uncomment to remove it
+    """)]
+
+
 def clock_start():
     """The cell right after the parameters that starts the notebook's clock (read by :func:`clock_end`)."""
     return code("""

@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import before_you_start, clock_end, clock_start, code, md, parameters, write  # noqa: E402
+from common import when_done, before_you_start, clock_end, clock_start, code, md, parameters, write  # noqa: E402
 
 
 # --------------------------------------------------------------------------- cells both notebooks use
@@ -773,16 +773,7 @@ cells = [
        surface with it, and check it against heartkit: every candidate of `cap_candidates` should sit on a
        flat spot ($\varphi \ge 0.97$) that faces background.
     """),
-    md(r"""
-    ## When you are done
-
-    Everything this notebook wrote sits in its own scratch folder, `WORK` (named `heartkit_nb02_...` in your
-    temporary folder); the exercises above use it, so it is kept. Remove it when you no longer need it:
-    """),
-    code(r"""
-    print("scratch folder:", WORK)
-    # shutil.rmtree(WORK)                            # uncomment to remove it
-    """),
+    *when_done("02", settable=False),
     clock_end(),
 ]
 
@@ -1038,16 +1029,6 @@ solutions = [
     """),
     code(r"""
     shutil.rmtree(WORK, ignore_errors=True)          # the scratch folder (comment out to keep the files)
-    """),
-    md(r"""
-    ## When you are done
-
-    Everything this notebook wrote sits in its own scratch folder, `WORK` (named `heartkit_nb02_...` in your
-    temporary folder); the exercises above use it, so it is kept. Remove it when you no longer need it:
-    """),
-    code(r"""
-    print("scratch folder:", WORK)
-    # shutil.rmtree(WORK)                            # uncomment to remove it
     """),
 ]
 

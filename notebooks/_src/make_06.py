@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
+from common import when_done, before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
 
 #: citations of docs/method.md, filled into the markdown cells by ``_cite``
 CITES = {"{M_LOSSES}": cite("losses"), "{M_TRAINING}": cite("training"), "{M_NETWORK}": cite("network"),
@@ -441,17 +441,7 @@ cells = [
        (the combined point-normal part), next to the segmentation term $w_{seg}\,\mathcal L_{seg}$. Predict first
        which one is largest at the start and which one falls most.
     """),
-    md(r"""
-    ## When you are done
-
-    Everything this notebook wrote sits in its own scratch folder, `WORK` (a temporary folder named
-    `heartkit_nb06_...` unless you set `WORK` in the parameters); the exercises above use it, so it is kept.
-    Remove it when you no longer need it:
-    """),
-    code(r"""
-    print("scratch folder:", WORK)
-    # shutil.rmtree(WORK)                            # uncomment to remove it
-    """),
+    *when_done("06"),
     clock_end(),
 ]
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
+from common import when_done, before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
 
 #: citations of docs/method.md, filled into the markdown cells by ``_cite``
 CITES = {"{M_METRICS}": cite("metrics"), "{M_DICE}": cite("dice"), "{M_DIST}": cite("hausdorff"),
@@ -586,17 +586,7 @@ cells = [
        phase, from every other phase and from phases 0 and 5 only. Predict first: can the EF from a subset of
        phases be larger than the EF from all of them?
     """),
-    md(r"""
-    ## When you are done
-
-    Everything this notebook wrote sits in its own scratch folder, `WORK` (a temporary folder named
-    `heartkit_nb07_...` unless you set `WORK` in the parameters); the exercises above use it, so it is kept.
-    Remove it when you no longer need it:
-    """),
-    code(r"""
-    print("scratch folder:", WORK)
-    # shutil.rmtree(WORK)                            # uncomment to remove it
-    """),
+    *when_done("07"),
     clock_end(),
 ]
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
+from common import when_done, before_you_start, clock_end, clock_start, SETUP_COURSE, apply_cites, cite, code, md, parameters, write  # noqa: E402
 
 #: citations of docs/method.md, filled into the markdown cells by ``_cite``
 CITES = {"{M_FIT}": cite("segment, then fit"), "{M_TRAINING}": cite("training"), "{M_GRID}": cite("grid frame"),
@@ -442,17 +442,7 @@ print("p03 label values now:", np.unique(raw[lab3]).tolist(), "-> normalize_labe
        value 9). Write one case's labels with a few voxels of 9, and see what `normalize_labels` says. Then map
        the unknown value to background yourself and check that the fit of that case still works.
     """),
-    md(r"""
-    ## When you are done
-
-    Everything this notebook wrote sits in its own scratch folder, `WORK` (a temporary folder named
-    `heartkit_nb09_...` unless you set `WORK` in the parameters); the exercises above use it, so it is kept.
-    Remove it when you no longer need it:
-    """),
-    code(r"""
-    print("scratch folder:", WORK)
-    # shutil.rmtree(WORK)                            # uncomment to remove it
-    """),
+    *when_done("09"),
     clock_end(),
 ]
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import SETUP_COURSE, before_you_start, clock_end, clock_start, code, md, parameters, write  # noqa: E402
+from common import when_done, SETUP_COURSE, before_you_start, clock_end, clock_start, code, md, parameters, write  # noqa: E402
 
 PARAMETERS = '''
 THREADS = 2              # CPU threads torch uses
@@ -146,16 +146,7 @@ cells = [
        `train.steps` and `train.seconds` of each arm in `results/study/metrics.json`, compute the seconds per step,
        and say for which comparisons a Dice difference could come from the number of steps alone.
     """),
-    md(r"""
-    ## When you are done
-
-    Everything this notebook wrote sits in its own scratch folder, `WORK` (a temporary folder named
-    `heartkit_nb10_...` unless you set `WORK` in the parameters). Remove it when you no longer need it:
-    """),
-    code(r"""
-    print("scratch folder:", WORK)
-    # shutil.rmtree(WORK)                            # uncomment to remove it
-    """),
+    *when_done("10", kept_for_exercises=False),
     clock_end(),
 ]
 
