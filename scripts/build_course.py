@@ -29,7 +29,6 @@ How it is made:
 from __future__ import annotations
 
 import argparse
-import base64
 import html
 import importlib
 import os

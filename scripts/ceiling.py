@@ -12,7 +12,6 @@ validation series. No network is involved; the test split is neither made nor re
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 

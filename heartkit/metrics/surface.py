@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FileFormatError, InputError, MeshError, MismatchError
-from ..geometry import check_mesh, mask_isosurface, polydata_faces, region_ids, remove_unreferenced, triangles_with_regions
+from ..errors import InputError, MeshError, MismatchError
+from ..geometry import check_mesh, mask_isosurface, region_ids, remove_unreferenced, triangles_with_regions
 from ..labels import STRUCTURES
 from ..io.mesh import read_mesh
 from ..labels import LABELS

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, MissingFileError
+from ..errors import InputError
 from ..io.layout import IMAGE, phase_folders, phase_name
 from ..io.reading import existing
 from ..io.nifti import read_nifti_header
