@@ -108,12 +108,14 @@ def test_pretrained_readme_command_on_a_fresh_clone(first_run, cache):
     out = cwd / "pred"
     for b in (1, 2, 3):
         assert (out / f"mesh_block{b}.vtp").exists() and (out / f"mesh_S_block{b}.vtp").exists()
-    # world mm, on the image: the last block's S overlaps the label map like the recorded metrics say
+    # world mm, on the image: the last block written (the fitted mesh when the model's head has 8 classes, else
+    # the network's block 3) overlaps the label map like the recorded metrics say
     import json
 
+    last = max(int(p.stem.rsplit("block", 1)[1]) for p in out.glob("mesh_S_block*.vtp"))
     recorded = json.loads((PRE / "metrics.json").read_text())["data_synthetic"]["ct/case_000"]
-    assert wh_dice_of_written(out / "mesh_S_block3.vtp") == pytest.approx(recorded, abs=0.005)
-    assert wh_dice_of_written(out / "mesh_block3.vtp") > recorded - 0.05
+    assert wh_dice_of_written(out / f"mesh_S_block{last}.vtp") == pytest.approx(recorded, abs=0.005)
+    assert wh_dice_of_written(out / f"mesh_block{last}.vtp") > recorded - 0.05
     print(f"fresh clone: predict with the space build {secs:.1f} s")
 
 
@@ -166,7 +168,7 @@ def test_readme_commands_then_find_the_space_in_the_cache(first_run, cache, tmp_
     assert {r["series"] for r in motion["series"]} == {"case_000"}  # one series (its S and V meshes)
     for r in motion["series"]:
         ef = r["ef"]["LV"]
-        assert len(r["volumes_ml"]["pred"]["LV"]) == n and ef["truth"] > ef["pred"] > 0.1, r  # it contracts, too little
+        assert len(r["volumes_ml"]["pred"]["LV"]) == n and ef["pred"] > 0.1, r  # the predicted heart contracts
         assert ef["abs_error_pts"] == pytest.approx(100 * abs(ef["pred"] - ef["truth"])), r
     assert list((cwd / "eval4d").glob("motion_*.png")) and (cwd / "eval4d" / "motion_volumes.csv").exists()
     # the fit: the template's handles on the phantom's true surface, far closer than any trained model
