@@ -49,16 +49,28 @@ def write(cells, name: str) -> Path:
     return path
 
 
-def before_you_start(prerequisites: str, first_run: str):
-    """The header block every course notebook has after its goals: what to read first and what its first run
-    builds and caches (the run time with the defaults is printed by the notebook's last cell)."""
+#: run time of each course notebook with its defaults on 2 CPU cores, as `make course` measured it (min), and
+#: the solutions notebook's; filled from scripts/build_course.py's log (None: not measured yet)
+RUN_MINUTES: dict = {}
+
+
+def before_you_start(prerequisites: str, first_run: str, number: str | None = None):
+    """The header block every course notebook has after its goals: what to read first, what its first run
+    builds and caches, and how long it runs (``RUN_MINUTES[number]``, measured by ``make course``)."""
+    minutes = RUN_MINUTES.get(number)
+    if minutes is None:
+        runtime = ("the last cell prints how long this notebook took with the parameters it ran with; the sizes and "
+                   "iteration counts all sit in the cell tagged `parameters` below.")
+    else:
+        runtime = (f"about {minutes} on 2 CPU cores with the defaults (measured by `make course`, the space cached); "
+                   "the last cell prints this run's time. The sizes and iteration counts all sit in the cell "
+                   "tagged `parameters` below.")
     return md(f"""
     **Before you start.**
 
     * *Prerequisites:* {prerequisites}
     * *What the first run builds:* {first_run}
-    * *Run time:* the last cell prints how long this notebook took with the parameters it ran with; the
-      sizes and iteration counts all sit in the cell tagged `parameters` below.
+    * *Run time:* {runtime}
     """)
 
 

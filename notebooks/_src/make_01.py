@@ -72,7 +72,7 @@ cells = [
     ![The course pipeline: phantom, template, space, network, training, prediction, metrics, CFD](../docs/course/pipeline.png)
     """),
     before_you_start('none. Python with numpy and matplotlib is enough; `make install` (see the README) sets up the kit.',
-                     'nothing on disk that stays: every phantom is generated in memory from its seed, and the cohort of the last section goes to a temporary folder that is removed.'),
+                     'nothing on disk that stays: every phantom is generated in memory from its seed, and the cohort of the last section goes to a temporary folder that is removed.', number="01"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP),

@@ -152,7 +152,7 @@ cells = [
     """),
     md('![The template built in this notebook: its seven structures, and its vessel caps coloured one by one](../docs/course/02_template.png)'),
     before_you_start('notebook 01 (the phantom, its label map and its affine).',
-                     "a template, its caps files and surfaces in the notebook's scratch folder `WORK`; nothing is cached."),
+                     "a template, its caps files and surfaces in the notebook's scratch folder `WORK`; nothing is cached.", number="02"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP),

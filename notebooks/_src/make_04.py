@@ -97,7 +97,7 @@ cells = [
     """),
     md('![The handle explorer: the LV apex handle pulled 10 mm, coloured by its weight and by the displacement](../docs/course/04_handle_pulled.png)'),
     before_you_start('notebooks 02 (the template) and 03 (biharmonic coordinates from scratch).',
-                     "the template's deformation spaces (k = 2 with 75 and 600 handles, and k = 3), one sparse factorisation each on a tet mesh, cached under `$HEARTKIT_CACHE/spaces` (default `~/.cache/heartkit/spaces`); later runs load them in seconds."),
+                     "the template's deformation spaces (k = 2 with 75 and 600 handles, and k = 3), one sparse factorisation each on a tet mesh, cached under `$HEARTKIT_CACHE/spaces` (default `~/.cache/heartkit/spaces`); later runs load them in seconds.", number="04"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP),

@@ -96,7 +96,7 @@ cells = [
     """),
     md('![The network: a 3D CNN encoder, then three deformation blocks that sample features at the vertices, run a graph network, and give handles P and the mesh V = W P](../docs/course/05_network.png)'),
     before_you_start('notebooks 03 and 04 (handles and the coordinates $W$).',
-                     'the default whole-heart deformation space, cached under `$HEARTKIT_CACHE/spaces` unless notebook 04 or `heartkit predict` built it already. The network stays untrained; nothing is trained here.'),
+                     'the default whole-heart deformation space, cached under `$HEARTKIT_CACHE/spaces` unless notebook 04 or `heartkit predict` built it already. The network stays untrained; nothing is trained here.', number="05"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP_COURSE),

@@ -101,7 +101,7 @@ cells = [
     """),
     md("![The pretrained model's loss curves, read from pretrained/log.csv](../docs/course/06_loss_curve.png)"),
     before_you_start('notebook 05 (the network, its sampling and its losses).',
-                     'a short training run and a copy of the deformation space in the scratch folder `WORK` (about 100 MB), the default space cached as in notebook 05; section 5 reads `pretrained/model.pt`.'),
+                     'a short training run and a copy of the deformation space in the scratch folder `WORK` (about 100 MB), the default space cached as in notebook 05; section 5 reads `pretrained/model.pt`.', number="06"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP_COURSE),

@@ -64,7 +64,7 @@ cells = [
     """),
     md("![A surface-distance map: how far each vertex of the pretrained model's prediction lies from the true surface](../docs/course/07_distance_map.png)"),
     before_you_start('notebook 06 (training, and the pretrained model it loads).',
-                     'predictions of `pretrained/model.pt` in the scratch folder `WORK`; the default space cached as in notebook 05.'),
+                     'predictions of `pretrained/model.pt` in the scratch folder `WORK`; the default space cached as in notebook 05.', number="07"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP_COURSE),

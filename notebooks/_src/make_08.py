@@ -115,7 +115,7 @@ cells = [
     """),
     md('![The LV simulation template, its faces coloured by ModelFaceID: the wall, the mitral and the aortic cap](../docs/course/08_lv_sim.png)'),
     before_you_start('notebook 07 (a 4D series predicted phase by phase).',
-                     'the predicted phases and two simulation meshes in the svMultiPhysics layout under `OUT`; the default space cached as in notebook 05.'),
+                     'the predicted phases and two simulation meshes in the svMultiPhysics layout under `OUT`; the default space cached as in notebook 05.', number="08"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP),

@@ -103,7 +103,7 @@ cells = [
     ![A phantom stored like a scan (LPS axes, thick slices): its labels (dashed) and the template's handles fitted to them (colour)](../docs/course/09_fitted_scan.png)
     """),
     before_you_start('notebook 04 (handles and `fit_handles`) and notebook 06 (training, the pretrained model).',
-                     'a few phantom scans, a template, a short fine-tuning run and two predictions in the scratch folder `WORK` (about 40 MB); the default space cached as in notebook 05.'),
+                     'a few phantom scans, a template, a short fine-tuning run and two predictions in the scratch folder `WORK` (about 40 MB); the default space cached as in notebook 05.', number="09"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP_COURSE),

@@ -53,7 +53,7 @@ cells = [
     md("![The committed study: best, median and worst CT test subjects, every method's labels on one slice](../docs/course/10_study_cases.png)"),
     before_you_start("notebooks 06 (training) and 07 (the metrics every arm is scored with).",
                      "a miniature study (a few arms, seconds of training each on tiny phantoms) in the scratch "
-                     "folder `WORK`; the committed `results/study/` is only read."),
+                     "folder `WORK`; the committed `results/study/` is only read.", number="10"),
     parameters(PARAMETERS),
     clock_start(),
     code(SETUP_COURSE),
