@@ -1,8 +1,8 @@
 # resolved heartkit training config (every value the run used)
 data:
-  train: [runs/ship45/data/train_ct, runs/ship45/data/train_mr,
-    runs/ship45/data/train_crop]
-  val: [runs/ship45/data/val_ct, runs/ship45/data/val_mr, runs/ship45/data/val_4d]
+  train: [runs/ship8/data/train_ct, runs/ship8/data/train_mr,
+    runs/ship8/data/train_crop]
+  val: [runs/ship8/data/val_ct, runs/ship8/data/val_mr, runs/ship8/data/val_4d]
   size: 64
   fit: max
   modality: null
@@ -27,14 +27,14 @@ augment:
   crop_prob: 0.1
   crop_start: [0.0, 0.3333]
   crop_end: [0.75, 1.0]
-space: runs/ship45/space.npz
+space: runs/ship8/space.npz
 model:
   input_size: 64
   in_channels: 1
   encoder_widths: [8, 16, 32, 64, 128]
   dropout: 0.0
   seg_head: true
-  seg_classes: 1
+  seg_classes: 8
   decoder_widths: [32, 16, 8, 4]
   deep_supervision: true
   fourier_features: 192
