@@ -206,10 +206,13 @@ cells = [
     print(f"{len(preds)} phases predicted in {time.perf_counter() - t0:.1f} s; region read: {roi['read']}")
 
     # the last block's handles P (grid frame) -> every template's vertices V = W_sim P -> world mm
-    last = len(preds[0].blocks) - 1
+    last = len(preds[0].blocks) - 1          # the fitted block when the model fits (segment, then fit)
     count = preds[0].blocks[last]["count"]
-    handles = predictor.model.handles(last).numpy()
-    P = np.stack([p.blocks[last]["S"][handles] for p in preds])          # (phases, handles, 3)
+    if "P" in preds[0].blocks[last]:          # the handles fitted to the network's segmentation
+        P = np.stack([p.blocks[last]["P"] for p in preds])               # (phases, handles, 3)
+    else:                                     # the direct path: the handle rows of the network's last S
+        handles = predictor.model.handles(len(predictor.space.counts) - 1).numpy()   # the network's last block
+        P = np.stack([p.blocks[last]["S"][handles] for p in preds])
     V_sim = {kind: np.stack([heartkit.frames.grid_to_world(W_sim[kind][count] @ P[i], p.cube) for i, p in enumerate(preds)])
              for kind in TEMPLATES}
     same = max(np.abs(W_sim[first][count] @ P[i] - p.onto[last]).max() for i, p in enumerate(preds))
