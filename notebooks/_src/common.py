@@ -49,9 +49,11 @@ def write(cells, name: str) -> Path:
     return path
 
 
-#: run time of each course notebook with its defaults on 2 CPU cores, as `make course` measured it (min), and
-#: the solutions notebook's; filled from scripts/build_course.py's log (None: not measured yet)
-RUN_MINUTES: dict = {}
+#: run time of each course notebook with its defaults on 2 CPU cores, as `make course` measured it (its log:
+#: "notebooks/NN_...: ok in N s", kernel start included, the deformation spaces already cached); notebook 03
+#: states its own in its header
+RUN_MINUTES: dict = {"01": "15 s", "02": "25 s", "04": "20 s", "05": "10 s", "06": "4.5 min", "07": "1 min",
+                     "08": "40 s", "09": "1.5 min", "10": "45 s"}
 
 
 def before_you_start(prerequisites: str, first_run: str, number: str | None = None):
@@ -62,9 +64,9 @@ def before_you_start(prerequisites: str, first_run: str, number: str | None = No
         runtime = ("the last cell prints how long this notebook took with the parameters it ran with; the sizes and "
                    "iteration counts all sit in the cell tagged `parameters` below.")
     else:
-        runtime = (f"about {minutes} on 2 CPU cores with the defaults (measured by `make course`, the space cached); "
-                   "the last cell prints this run's time. The sizes and iteration counts all sit in the cell "
-                   "tagged `parameters` below.")
+        runtime = (f"about {minutes} on 2 CPU cores with the defaults, the deformation spaces already cached "
+                   "(measured by `make course`); the last cell prints this run's time. The sizes and iteration "
+                   "counts all sit in the cell tagged `parameters` below.")
     return md(f"""
     **Before you start.**
 
