@@ -576,9 +576,9 @@ cells = [
        neighbours); **background** beyond it (at least half the probes $h$ and $2h$ outside are
        label 0, so a valve plane or a contact with another structure is not a cap).
 
-    It needs voxels under about a third of the smallest vessel radius: at 1.4 mm (`SIZE = 128`) it finds
-    all nine of the phantom's caps. The pulmonary veins (radius about 5 mm) are the first to be missed on
-    coarser voxels: at `SIZE = 120` (1.5 mm) two of the four already are.
+    It needs voxels under about a third of the smallest vessel radius (the cell below prints how many of the
+    phantom's nine caps it finds at this `SIZE`). The pulmonary veins (radius about 5 mm) are the first to be
+    missed on coarser voxels: predict, then check, what a slightly coarser grid (`SIZE = 120`, 1.5 mm) does.
     """),
     code(r"""
     from heartkit.template.autocaps import cap_candidates, find_caps
