@@ -254,8 +254,9 @@ print("p03 label values now:", np.unique(raw[lab3]).tolist(), "-> normalize_labe
             + \mu\,\lVert L W (P - P_0)\rVert^2 + \rho\,\lVert W (P - P_k)\rVert^2 .$$
 
     The fitted mesh is still $V = WP$ on the template, so it is scored like a prediction: rasterised onto the
-    label grid and compared by Dice (`heartkit.metrics.evaluate_case`, {M_DICE}). No network can beat it with
-    these handles: it is the **ceiling** a fine-tuned model is read against. The template at rest, placed in the
+    label grid and compared by Dice (`heartkit.metrics.evaluate_case`, {M_DICE}). A network moving these
+    handles should not be expected to beat it (the fit sees the labels themselves): it is the **ceiling** a
+    fine-tuned model is read against. The template at rest, placed in the
     same cube, is the floor.
     """),
     code(r"""
