@@ -13,7 +13,9 @@ label volumes. No test subject is made or read.
         [--settings 0.2:100:1 0.5:40:1 ...] [--out fit_on_val.json]
 
 A setting ``MU:LA:NU`` is the membrane weight, the left atrium's multiplier of it, and the LV volume weight;
-``MU:LA:NU:RA`` adds the right atrium's multiplier (default 1).
+``MU:LA:NU:RA`` adds the right atrium's multiplier (default 1). ``--finer-handles N`` scores every setting a
+second time with one more, finer handle set of N handles fitted last (a space of the same template with the
+demo space's counts and N, built once and cached), to ask whether the fit, not the network, limits the numbers.
 """
 
 from __future__ import annotations
@@ -141,6 +143,8 @@ def main(argv=None) -> int:
     ap.add_argument("--settings", nargs="+", default=["0.2:100:0", "0.2:100:1", "0.5:40:1", "1:20:1"],
                     metavar="MU:LA:NU[:RA]", help="membrane weight : LA multiplier : LV volume weight "
                                                   "[: RA multiplier]")
+    ap.add_argument("--finer-handles", type=int, default=None, metavar="N",
+                    help="also score each setting with a finer last handle set of N handles (e.g. 2400)")
     ap.add_argument("--fast", action="store_true", help="one tiny subject per split (checks the script)")
     ap.add_argument("--out", type=Path, default=None, help="write the table as JSON here")
     args = ap.parse_args(argv)
@@ -149,21 +153,32 @@ def main(argv=None) -> int:
         assert all(len(s) in (3, 4) for s in settings)
     except (ValueError, AssertionError):
         ap.error(f"--settings: expected MU:LA:NU or MU:LA:NU:RA, got {args.settings}")
-    cohorts = _cohorts(args.data, args.fast)
     space, _ = demo_space(args.space_run)
+    spaces = {"": space}
+    if args.finer_handles is not None:
+        if args.finer_handles <= max(space.counts):
+            ap.error(f"--finer-handles: expected more handles than the space's {max(space.counts)}, "
+                     f"got {args.finer_handles}")
+        from heartkit.space import load_or_build_space
+
+        spaces[f"@{args.finer_handles}"] = load_or_build_space(
+            space.template, tuple(sorted(set(space.counts))) + (args.finer_handles,), k=space.k)
+    cohorts = _cohorts(args.data, args.fast)
     outs = _network_outputs(args.checkpoint, space, cohorts)
     rows = {}
     for st in settings:
-        key = ":".join(f"{x:g}" for x in st)
-        rows[key] = r = _score(space, outs, *st)
-        print(f"{key} " + " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
-                                               for k, v in r.items()), flush=True)
+        for tag, sp in spaces.items():
+            key = ":".join(f"{x:g}" for x in st) + tag
+            rows[key] = r = _score(sp, outs, *st)
+            r["handles"] = [int(c) for c in sorted(sp.counts)]
+            print(f"{key} " + " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                                                   for k, v in r.items()), flush=True)
     n = {k: len(v) for k, v in outs["static"].items()}
     print(f"{n['val_ct']} CT, {n['val_mr']} MR, {len(outs['series'])} series")
     print("\n".join(md_table(
-        ["membrane", "LA x", "RA x", "LV volume weight", "WH Dice CT", "WH Dice MR", "self-intersections (static)",
+        ["handles", "membrane", "LA x", "RA x", "LV volume weight", "WH Dice CT", "WH Dice MR", "self-intersections (static)",
          "self-intersections (series)", "LV EF error", "LV volume error"],
-        [[f"{r['smooth']:g}", f"{r['la']:g}", f"{r['ra']:g}", f"{r['volume_weight']:g}", f"{r['dice_wh_ct']:.3f}",
+        [["/".join(map(str, r["handles"])), f"{r['smooth']:g}", f"{r['la']:g}", f"{r['ra']:g}", f"{r['volume_weight']:g}", f"{r['dice_wh_ct']:.3f}",
           f"{r['dice_wh_mr']:.3f}", f"{r['self_intersect_pct_static']:.3f}%", f"{r['self_intersect_pct_series']:.3f}%",
           f"{r['ef_abs_error_pts']:.1f} pts", f"{100 * r['lv_volume_rel_error']:.1f}%"] for r in rows.values()])))
     if args.out:

@@ -9,6 +9,14 @@ same minutes; this script scores their chosen checkpoints on the study's *valida
 
     .venv/bin/python scripts/stage_on_val.py --study runs/study --out runs/stage_on_val.json
 
+A candidate that no finished arm holds is trained here first, on the study's own cohorts and budget
+(``--variant NAME BASE [SECTION.KEY=VALUE ...]``: arm ``BASE`` with those training-config changes,
+trained into ``STUDY/val_arms/NAME/train``; a variant of an arm that reuses another's network trains
+its own). So one session can compare candidates trained on the same host, one after the other:
+
+    .venv/bin/python scripts/stage_on_val.py --study runs/study --arms \
+        --variant kit_joint kit --variant kit_staged kit train.seg_stage=0.7 --variant unet_fit_now unet_fit
+
 Reported per arm: the mean whole-heart Dice against each validation label map (CT, MR), the mean
 |EF error| (points) and LV volume error (mean over phases) of the validation series, and the
 training steps the budget allowed.
@@ -24,17 +32,55 @@ from pathlib import Path
 import numpy as np
 
 
-def score(study: Path, name: str) -> dict:
-    """Validation numbers of one arm of the study in ``study`` (its ``best.pt``)."""
-    from heartkit.study.arms import ARM_BY_NAME
-    from heartkit.study.evaluate import load_arm, score_cases, score_series
-    from heartkit.study.plan import StudyPlan
+def _plan():
     from heartkit._log import fast_mode
+    from heartkit.study.plan import StudyPlan
+
+    return StudyPlan.fast() if fast_mode() else StudyPlan.default()
+
+
+def variant(name: str, base: str, sets: list[str]):
+    """Arm ``base`` renamed ``name``, training its own network, with ``section.key=value`` config changes."""
+    import dataclasses
+
+    import yaml
+    from heartkit.study.arms import ARM_BY_NAME
+
+    if base not in ARM_BY_NAME:
+        raise SystemExit(f"--variant {name}: unknown arm {base!r}; known: {', '.join(ARM_BY_NAME)}")
+    extra = []
+    for s in sets:
+        key, sep, value = s.partition("=")
+        if not sep or key.count(".") != 1:
+            raise SystemExit(f"--variant {name}: expected SECTION.KEY=VALUE, got {s!r}")
+        section, k = key.split(".")
+        extra.append((section, k, yaml.safe_load(value)))
+    arm = ARM_BY_NAME[base]
+    return dataclasses.replace(arm, name=name, source=None, overrides=tuple(arm.overrides) + tuple(extra))
+
+
+def train_variant(study: Path, arm) -> Path:
+    """Train ``arm`` (unless done) on the study's cohorts for its budget; returns its run folder."""
+    from heartkit.demo.stages import make_cohorts
+    from heartkit.study.run import arm_space
+    from heartkit.study.train import train_arm
+
+    plan = _plan()
+    run_dir = study / "val_arms" / arm.name / "train"
+    if not (run_dir / "summary.json").exists():
+        cohorts = make_cohorts(plan, study / "data")
+        space, space_path = arm_space(arm, study)
+        train_arm(arm, plan, cohorts, space, space_path, run_dir)
+    return run_dir
+
+
+def score(study: Path, arm, run_dir: Path) -> dict:
+    """Validation numbers of one arm (its ``best.pt`` in ``run_dir``) on the validation cohorts of ``study``."""
+    from heartkit.study.evaluate import load_arm, score_cases, score_series
     from heartkit.study.run import arm_space
 
-    arm = ARM_BY_NAME[name]
-    run_dir = study / "arms" / arm.trained_by / "train"
-    am = load_arm(arm, StudyPlan.fast() if fast_mode() else StudyPlan.default(), run_dir, arm_space(arm, study)[0])
+    name = arm.name
+    am = load_arm(arm, _plan(), run_dir, arm_space(arm, study)[0])
     out = {"arm": name, "trained_by": arm.trained_by,
            "steps": json.loads((run_dir / "summary.json").read_text()).get("steps")}
     for mod in ("ct", "mr"):
@@ -53,12 +99,27 @@ def score(study: Path, name: str) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--study", type=Path, default=Path("runs/study"), help="a finished heartkit study folder")
-    ap.add_argument("--arms", nargs="+", default=["kit", "unet_fit"], help="arms to score (default kit unet_fit)")
+    ap.add_argument("--arms", nargs="*", default=["kit", "unet_fit"],
+                    help="arms of the finished study to score (default kit unet_fit; none with --arms alone)")
+    ap.add_argument("--variant", nargs="+", action="append", default=[], metavar="NAME BASE [SECTION.KEY=VALUE]",
+                    help="train arm BASE with these config changes as NAME (in STUDY/val_arms), then score it")
     ap.add_argument("--out", type=Path, default=Path("runs/stage_on_val.json"), help="where the numbers go")
     a = ap.parse_args(argv)
     from heartkit.io import atomic_write_json
 
-    res = {n: score(a.study, n) for n in a.arms}
+    from heartkit.study.arms import ARM_BY_NAME
+
+    res = {}
+    for n in a.arms:
+        arm = ARM_BY_NAME[n]
+        res[n] = score(a.study, arm, a.study / "arms" / arm.trained_by / "train")
+    for v in a.variant:
+        if len(v) < 2:
+            raise SystemExit(f"--variant {v}: expected NAME BASE [SECTION.KEY=VALUE ...]")
+        arm = variant(v[0], v[1], v[2:])
+        res[arm.name] = score(a.study, arm, train_variant(a.study, arm))
+        res[arm.name]["overrides"] = [list(o) for o in arm.overrides]
+        atomic_write_json(a.out, res)
     atomic_write_json(a.out, res)
     for n, r in res.items():
         print(f"{n:10s} steps {r['steps']}  WH Dice CT {r['dice_wh_ct']:.3f} MR {r['dice_wh_mr']:.3f}  "

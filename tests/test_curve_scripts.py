@@ -49,10 +49,13 @@ def test_fit_on_val_scores_each_fit_setting_on_new_validation_seeds(tmp_path):
 
     data, out = tmp_path / "data", tmp_path / "fit.json"
     r = _run("fit_on_val.py", "--checkpoint", ROOT / "pretrained" / "model.pt", "--data", data,
-             "--space-run", tmp_path, "--settings", "0.2:100:0", "1:20:1", "--out", out)
+             "--space-run", tmp_path, "--settings", "0.2:100:0", "1:20:1", "--finer-handles", 1200, "--out", out)
     assert r.returncode == 0, r.stderr[-3000:]
     res = json.loads(out.read_text())
-    assert list(res["settings"]) == ["0.2:100:0", "1:20:1"]
+    # each setting twice: with the space's own handle sets, then with a finer set fitted last
+    assert list(res["settings"]) == ["0.2:100:0", "0.2:100:0@1200", "1:20:1", "1:20:1@1200"]
+    assert res["settings"]["1:20:1"]["handles"] == [75, 600]
+    assert res["settings"]["1:20:1@1200"]["handles"] == [75, 600, 1200]
     assert res["n_static"] == {"val_ct": 1, "val_mr": 1} and res["n_series"] == 1
     assert sorted(p.name for p in data.iterdir()) == ["val_4d", "val_ct", "val_mr"]
     plan = DemoPlan.fast()
@@ -65,3 +68,7 @@ def test_fit_on_val_scores_each_fit_setting_on_new_validation_seeds(tmp_path):
         assert v["self_intersect_pct"] >= 0.0
     bad = _run("fit_on_val.py", "--checkpoint", ROOT / "pretrained" / "model.pt", "--settings", "1:20")
     assert bad.returncode == 2 and "--settings: expected MU:LA:NU or MU:LA:NU:RA" in bad.stderr
+    bad = _run("fit_on_val.py", "--checkpoint", ROOT / "pretrained" / "model.pt", "--space-run", tmp_path,
+               "--data", tmp_path / "unused", "--finer-handles", 300)
+    assert bad.returncode == 2 and "--finer-handles: expected more handles than the space's 600" in bad.stderr
+    assert not (tmp_path / "unused").exists()  # refused before any cohort is made

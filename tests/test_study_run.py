@@ -76,6 +76,29 @@ def test_joint_head_against_its_own_stage_on_validation(study, tmp_path):
         assert a["ef_abs_error_pts"] >= 0.0 and a["lv_volume_rel_error"] >= 0.0
 
 
+def test_a_candidate_is_trained_and_scored_on_validation_only(study, tmp_path):
+    # stage_on_val.py --variant: arm kit with a first segmentation stage, trained into val_arms/ (the study's
+    # own arms and their test evaluations untouched), scored on the validation cohorts
+    script = str(Path(__file__).resolve().parents[1] / "scripts" / "stage_on_val.py")
+    env = dict(os.environ, HEARTKIT_FAST="1", HEARTKIT_NO_PROGRESS="1")
+    before = {a.name: (study / "arms" / a.name / "eval.json").stat().st_mtime_ns for a in ARMS}
+    out = tmp_path / "variant.json"
+    r = subprocess.run([sys.executable, script, "--study", str(study), "--out", str(out), "--arms",
+                        "--variant", "staged", "kit", "train.seg_stage=0.5"],
+                       capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = json.loads(out.read_text())
+    assert set(res) == {"staged"} and res["staged"]["trained_by"] == "staged"
+    assert ["train", "seg_stage", 0.5] in res["staged"]["overrides"]  # the value parsed as a number
+    assert 0.0 <= res["staged"]["dice_wh_ct"] <= 1.0 and res["staged"]["steps"] >= 1
+    cfg = (study / "val_arms" / "staged" / "train" / "config.yaml").read_text()
+    assert "seg_stage: 0.5" in cfg
+    assert before == {a.name: (study / "arms" / a.name / "eval.json").stat().st_mtime_ns for a in ARMS}
+    r = subprocess.run([sys.executable, script, "--study", str(study), "--out", str(out), "--arms",
+                        "--variant", "bad", "kit", "seg_stage=0.5"], capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode != 0 and "SECTION.KEY=VALUE" in r.stderr
+
+
 def test_bad_arguments_fail_before_training(tmp_path):
     r = _study(tmp_path / "a", "--only", "ours", "bogus")
     assert r.returncode == 2 and "--only: unknown arm" in r.stderr and not (tmp_path / "a").exists()
