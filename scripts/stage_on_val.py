@@ -40,19 +40,23 @@ def _plan():
 
 
 def variant(name: str, base: str, sets: list[str]):
-    """Arm ``base`` renamed ``name``, training its own network, with ``section.key=value`` config changes."""
+    """Arm ``base`` renamed ``name``, training its own network, with ``section.key=value`` config changes.
+
+    Raises:
+        ValueError naming the variant: an unknown arm, or a change not written ``SECTION.KEY=VALUE``.
+    """
     import dataclasses
 
     import yaml
     from heartkit.study.arms import ARM_BY_NAME
 
     if base not in ARM_BY_NAME:
-        raise SystemExit(f"--variant {name}: unknown arm {base!r}; known: {', '.join(ARM_BY_NAME)}")
+        raise ValueError(f"--variant {name}: unknown arm {base!r}; known: {', '.join(ARM_BY_NAME)}")
     extra = []
     for s in sets:
         key, sep, value = s.partition("=")
         if not sep or key.count(".") != 1:
-            raise SystemExit(f"--variant {name}: expected SECTION.KEY=VALUE, got {s!r}")
+            raise ValueError(f"--variant {name}: expected SECTION.KEY=VALUE, got {s!r}")
         section, k = key.split(".")
         extra.append((section, k, yaml.safe_load(value)))
     arm = ARM_BY_NAME[base]
@@ -106,17 +110,24 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("runs/stage_on_val.json"), help="where the numbers go")
     a = ap.parse_args(argv)
     from heartkit.io import atomic_write_json
-
     from heartkit.study.arms import ARM_BY_NAME
 
+    unknown = [n for n in a.arms if n not in ARM_BY_NAME]
+    if unknown:
+        ap.error(f"--arms: unknown arm(s) {unknown}; known: {', '.join(ARM_BY_NAME)}")
+    variants = []  # every variant is checked before anything trains
+    for v in a.variant:
+        if len(v) < 2:
+            ap.error(f"--variant {' '.join(v)}: expected NAME BASE [SECTION.KEY=VALUE ...]")
+        try:
+            variants.append(variant(v[0], v[1], v[2:]))
+        except ValueError as e:
+            ap.error(str(e))
     res = {}
     for n in a.arms:
         arm = ARM_BY_NAME[n]
         res[n] = score(a.study, arm, a.study / "arms" / arm.trained_by / "train")
-    for v in a.variant:
-        if len(v) < 2:
-            raise SystemExit(f"--variant {v}: expected NAME BASE [SECTION.KEY=VALUE ...]")
-        arm = variant(v[0], v[1], v[2:])
+    for arm in variants:
         res[arm.name] = score(a.study, arm, train_variant(a.study, arm))
         res[arm.name]["overrides"] = [list(o) for o in arm.overrides]
         atomic_write_json(a.out, res)

@@ -94,9 +94,12 @@ def test_a_candidate_is_trained_and_scored_on_validation_only(study, tmp_path):
     cfg = (study / "val_arms" / "staged" / "train" / "config.yaml").read_text()
     assert "seg_stage: 0.5" in cfg
     assert before == {a.name: (study / "arms" / a.name / "eval.json").stat().st_mtime_ns for a in ARMS}
+    # a bad change is refused before any variant trains, the good one before it included
     r = subprocess.run([sys.executable, script, "--study", str(study), "--out", str(out), "--arms",
-                        "--variant", "bad", "kit", "seg_stage=0.5"], capture_output=True, text=True, env=env, timeout=600)
-    assert r.returncode != 0 and "SECTION.KEY=VALUE" in r.stderr
+                        "--variant", "first", "kit", "train.seg_stage=0.5", "--variant", "bad", "kit", "seg_stage=0.5"],
+                       capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 2 and "--variant bad: expected SECTION.KEY=VALUE" in r.stderr
+    assert not (study / "val_arms" / "first").exists()
 
 
 def test_bad_arguments_fail_before_training(tmp_path):
