@@ -1,5 +1,5 @@
-"""scripts/learning_curves.py and scripts/series_priors.py, run as docs/method.md shows them (on the demo's tiny
-plan): validation cohorts only, the numbers each promises, and the figure."""
+"""scripts/learning_curves.py, series_priors.py, fit_on_val.py and head_volumes.py, run as docs/method.md shows
+them (on the demo's tiny plan): validation cohorts only, the numbers each promises, and the figure."""
 
 from __future__ import annotations
 
@@ -72,3 +72,33 @@ def test_fit_on_val_scores_each_fit_setting_on_new_validation_seeds(tmp_path):
                "--data", tmp_path / "unused", "--finer-handles", 300)
     assert bad.returncode == 2 and "--finer-handles: expected more handles than the space's 600" in bad.stderr
     assert not (tmp_path / "unused").exists()  # refused before any cohort is made
+
+
+def test_head_volumes_reports_each_phase_and_refuses_a_test_split(tmp_path):
+    """scripts/head_volumes.py on one tiny generated series: per phase the phantom's LV volume and the head's soft
+    and hard ones, and the smaller / larger half of the cycle summarised; a test folder is refused."""
+    import numpy as np
+
+    from heartkit.io import read_nifti
+
+    out = tmp_path / "hv.json"
+    r = _run("head_volumes.py", "--checkpoints", ROOT / "pretrained" / "model.pt", "--out", out)
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = json.loads(out.read_text())[str(ROOT / "pretrained" / "model.pt")]
+    rows = res["rows"]
+    assert len(rows) == 2 and {row["phase"] for row in rows} == {"phase_00", "phase_01"}
+    for row in rows:
+        lab, aff = read_nifti(tmp_path / "val_4d" / row["series"] / row["phase"] / "label.nii.gz")
+        truth = np.count_nonzero(np.asarray(lab) == 3) * abs(np.linalg.det(aff[:3, :3])) / 1000.0
+        assert abs(row["truth_ml"] - truth) <= 1e-9 * truth  # the same count and voxel volume, two roundings
+        # the soft and the hard volume read one segmentation: they differ by its boundary voxels' share
+        # (a few percent at 32^3), not by a factor
+        assert row["soft_ml"] > 0 and row["hard_ml"] > 0 and abs(row["soft_ml"] / row["hard_ml"] - 1) < 0.25
+    small, large = res["summary"]["small"], res["summary"]["large"]
+    assert small["truth_ml"] < large["truth_ml"]
+    assert small["soft"] == rows[int(np.argmin([x["truth_ml"] for x in rows]))]["soft_ml"] - small["truth_ml"]
+    assert "| " in r.stdout and r.stdout.count("\n") == 3  # the table: header, rule, one checkpoint
+    test_dir = tmp_path / "test_4d"
+    test_dir.mkdir()
+    bad = _run("head_volumes.py", "--checkpoints", ROOT / "pretrained" / "model.pt", "--series", test_dir)
+    assert bad.returncode == 2 and "a test split" in bad.stderr
