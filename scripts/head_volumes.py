@@ -29,20 +29,23 @@ from pathlib import Path
 
 import numpy as np
 
-LV = 3  # heartkit.labels: the left ventricle's label
+def _lv_label() -> int:
+    from heartkit.labels import LABELS
+
+    return LABELS["LV"]
 
 
 def _lv_ml(pred) -> float:
     """The fitted block's LV target volume (grid units cubed, :func:`segmentation_volumes`) in mL."""
     grid_mm = pred.cube.extent / 2.0  # one grid unit, in mm
-    return float(pred.blocks[-1]["volumes"].get(LV, 0.0)) * grid_mm ** 3 / 1000.0
+    return float(pred.blocks[-1]["volumes"].get(_lv_label(), 0.0)) * grid_mm ** 3 / 1000.0
 
 
 def _truth_ml(label_path: Path) -> float:
     from heartkit.io import read_nifti
 
     lab, aff = read_nifti(label_path)
-    return float(np.count_nonzero(np.asarray(lab) == LV)) * abs(float(np.linalg.det(aff[:3, :3]))) / 1000.0
+    return float(np.count_nonzero(np.asarray(lab) == _lv_label())) * abs(float(np.linalg.det(aff[:3, :3]))) / 1000.0
 
 
 def _phases(series_root: Path) -> list[tuple[str, list[Path]]]:

@@ -80,6 +80,7 @@ def test_head_volumes_reports_each_phase_and_refuses_a_test_split(tmp_path):
     import numpy as np
 
     from heartkit.io import read_nifti
+    from heartkit.labels import LABELS
 
     out = tmp_path / "hv.json"
     r = _run("head_volumes.py", "--checkpoints", ROOT / "pretrained" / "model.pt", "--out", out)
@@ -89,7 +90,7 @@ def test_head_volumes_reports_each_phase_and_refuses_a_test_split(tmp_path):
     assert len(rows) == 2 and {row["phase"] for row in rows} == {"phase_00", "phase_01"}
     for row in rows:
         lab, aff = read_nifti(tmp_path / "val_4d" / row["series"] / row["phase"] / "label.nii.gz")
-        truth = np.count_nonzero(np.asarray(lab) == 3) * abs(np.linalg.det(aff[:3, :3])) / 1000.0
+        truth = np.count_nonzero(np.asarray(lab) == LABELS["LV"]) * abs(np.linalg.det(aff[:3, :3])) / 1000.0
         assert abs(row["truth_ml"] - truth) <= 1e-9 * truth  # the same count and voxel volume, two roundings
         # the soft and the hard volume read one segmentation: they differ by its boundary voxels' share
         # (a few percent at 32^3), not by a factor
