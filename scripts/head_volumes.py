@@ -90,13 +90,13 @@ def main(argv=None) -> int:
     log = get_logger("heartkit.head_volumes")
 
     if args.fast:
-        from heartkit.demo.plan import DemoPlan
+        from heartkit.demo.plan import SPLITS, DemoPlan
         from heartkit.phantom.cohort import write_cohort
 
         work = Path(args.out).parent if args.out else Path("runs/head_volumes_fast")
         args.series = args.series or work / "val_4d"
         if not args.series.exists():
-            write_cohort(args.series, n=1, modality="ct", seed=DemoPlan.default().seed + 3800, size=32,
+            write_cohort(args.series, n=1, modality="ct", seed=DemoPlan.default().seed + SPLITS["val_4d"][1], size=32,
                          variant="wh", phases=2, workers=1, overwrite=True)
     if not args.checkpoints or args.series is None:
         ap.error("--checkpoints and --series are required")

@@ -97,7 +97,9 @@ def test_head_volumes_reports_each_phase_and_refuses_a_test_split(tmp_path):
         assert row["soft_ml"] > 0 and row["hard_ml"] > 0 and abs(row["soft_ml"] / row["hard_ml"] - 1) < 0.25
     small, large = res["summary"]["small"], res["summary"]["large"]
     assert small["truth_ml"] < large["truth_ml"]
-    assert small["soft"] == rows[int(np.argmin([x["truth_ml"] for x in rows]))]["soft_ml"] - small["truth_ml"]
+    # one phase per half: the summary is that phase's own error, up to one rounding of the subtraction
+    smallest = rows[int(np.argmin([x["truth_ml"] for x in rows]))]
+    assert abs(small["soft"] - (smallest["soft_ml"] - smallest["truth_ml"])) <= 1e-9 * smallest["truth_ml"]
     assert "| " in r.stdout and r.stdout.count("\n") == 3  # the table: header, rule, one checkpoint
     test_dir = tmp_path / "test_4d"
     test_dir.mkdir()
