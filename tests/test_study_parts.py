@@ -52,6 +52,10 @@ def test_fit_arms_reuse_a_network_trained_before_them():
     from heartkit.study.plan import StudyPlan
 
     assert StudyPlan.default().seg_weight == LossConfig().seg_weight != kit_loss["seg_weight"]
+    # ... and make demo's head-only steps between mesh steps, which the paper's arms do not take
+    demo_train = training_config(DemoPlan.default(), {}, Path("space.npz"), 15.0)["train"]
+    assert ("train", "mesh_every", demo_train["mesh_every"]) in ARM_BY_NAME["kit"].overrides
+    assert StudyPlan.default().mesh_every == 1
     assert [a.name for a in select_arms(["unet_fit"])] == ["ours", "unet_mc", "unet_fit"]
 
 

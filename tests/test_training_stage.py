@@ -58,3 +58,39 @@ def test_seg_stage_refusals(tmp_path):
     cfg["train"].update(seg_stage=0.5, max_steps=None, max_minutes=None)
     with pytest.raises(InputError, match="needs a budget"):
         resolve_config(cfg)
+
+
+def test_mesh_every_skips_the_blocks_between_mesh_steps(tmp_path):
+    """``train.mesh_every: 2``: steps 1 and 3 run the blocks, steps 2 and 4 train the encoder and head alone."""
+    tr, va, sp = T.tiny_setup(tmp_path, n_train=4, n_val=1)
+    cfg = T.tiny_config(tr, va, sp, epochs=1, max_steps=4, mesh_every=2, snapshot_steps=[1, 2, 3, 4])
+    cfg["model"]["seg_classes"] = 8
+    init = _initial_state(cfg, sp)
+    train(cfg, tmp_path / "run")
+    snap = [init] + [torch.load(tmp_path / "run" / f"step_00000{i}.pt", weights_only=True)["state_dict"]
+                     for i in (1, 2, 3, 4)]
+    blocks = [k for k, v in init.items() if k.startswith("blocks.") and v.is_floating_point()]
+    enc = [k for k, v in init.items() if k.startswith("encoder.") and v.is_floating_point() and v.dim() > 1]
+    assert blocks and enc
+
+    def moved(keys, i) -> float:
+        return max(float((snap[i][k] - snap[i - 1][k]).abs().max()) for k in keys)
+
+    # a head-only step gives the blocks no gradient, so Adam skips them: not even float rounding may change them
+    # (1e-7); a mesh step moves them by about lr (1e-3 here), far above 1e-5
+    assert moved(blocks, 1) > 1e-5 and moved(blocks, 3) > 1e-5
+    assert moved(blocks, 2) <= 1e-7 and moved(blocks, 4) <= 1e-7
+    # the encoder learns in every step
+    assert min(moved(enc, i) for i in (1, 2, 3, 4)) > 1e-5
+
+
+def test_mesh_every_refusals(tmp_path):
+    tr, va, sp = T.tiny_setup(tmp_path, n_train=1, n_val=0)
+    cfg = T.tiny_config(tr, va, sp, max_steps=4, mesh_every=2)  # the tiny model's 1-class head
+    with pytest.raises(InputError, match=r"train.mesh_every: .*1-class .*seg_classes: 8"):
+        resolve_config(cfg)
+    cfg["model"]["seg_classes"] = 8
+    for bad in (0, 1.5, True):
+        cfg["train"]["mesh_every"] = bad
+        with pytest.raises(InputError, match=r"train.mesh_every: expected a positive integer"):
+            resolve_config(cfg)

@@ -22,7 +22,8 @@ class DemoPlan:
     pretrained/README.md; the two loss and validation settings chosen on the validation
     split are in :func:`heartkit.demo.stages.training_config`. ``seg_classes`` is the segmentation head's
     classes (1: the paper's occupancy head; 8: the structures), ``seg_weight`` its loss's weight against the
-    mesh losses (docs/method.md §8.4), and ``fit`` how predictions are made
+    mesh losses (docs/method.md §8.4), ``mesh_every`` how often a step runs the mesh blocks (the steps between
+    train the encoder and head alone, so the head gets more steps in the budget; docs/method.md §8.4), and ``fit`` how predictions are made
     (``"none"``: the network's handles; ``"labels"`` / ``"probabilities"``: the template fitted to the
     network's own 8-class segmentation, docs/method.md §8.4); the report gives the direct path too.
     """
@@ -52,6 +53,7 @@ class DemoPlan:
     seed: int = 1000
     seg_classes: int = 8
     seg_weight: float = 1000.0
+    mesh_every: int = 2
     fit: str = "probabilities"
 
     @property

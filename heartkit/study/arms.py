@@ -76,7 +76,7 @@ ARMS: tuple[Arm, ...] = (
         "the kit's default recipe (make demo's): an 8-class segmentation head, then the template's handles "
         "fitted to its probabilities",
         overrides=(("model", "seg_classes", 8), ("loss", "bbox_mask", False), ("loss", "consistency", 5.0),
-                   ("loss", "seg_weight", DemoPlan.seg_weight)),
+                   ("loss", "seg_weight", DemoPlan.seg_weight), ("train", "mesh_every", DemoPlan.mesh_every)),
         fit="probabilities"),
     Arm("kit_direct", "ours", ("methods", "motion"), "Kit model, direct path",
         "the kit arm's network, meshes from its last block (no fit)", source="kit"),

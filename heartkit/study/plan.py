@@ -44,6 +44,7 @@ class StudyPlan(DemoPlan):
     # demo's segment-then-fit default is the ``kit`` arm (:data:`heartkit.study.arms.ARMS`)
     seg_classes: int = 1
     seg_weight: float = 100.0
+    mesh_every: int = 1
     fit: str = "none"
 
     def __post_init__(self):

@@ -113,14 +113,18 @@ def default_loss(loss_cfg: dict, space, device):
     return loss_fn
 
 
-def seg_stage_loss(loss_cfg: dict):
-    """``(out, batch) -> (loss, {term: float})`` of the first stage (``train.seg_stage``): the segmentation
-    head's loss alone, unweighted (:func:`heartkit.losses.seg_term`; for the 8-class head the study's UNet loss)."""
+def seg_stage_loss(loss_cfg: dict, weighted: bool = False):
+    """``(out, batch) -> (loss, {term: float})`` of a step without the mesh blocks: the segmentation head's loss
+    alone (:func:`heartkit.losses.seg_term`; for the 8-class head the study's UNet loss), unweighted for the first
+    stage (``train.seg_stage``), times ``loss.seg_weight`` for the head-only steps of ``train.mesh_every`` (the
+    total loss without its mesh terms, so Adam's moments see one scale in every step)."""
 
     lcfg = losses.LossConfig.from_dict(loss_cfg)
+    w = float(lcfg.seg_weight) if weighted else 1.0
 
     def loss_fn(out, batch):
         loss, info = losses.seg_term(out["seg"], batch, lcfg)
+        loss = w * loss
         return loss, {"seg": float(loss.detach()), **{f"seg/{k}": v for k, v in info.items()},
                       "total": float(loss.detach())}
 

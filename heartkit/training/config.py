@@ -141,6 +141,7 @@ def resolve_config(cfg) -> dict:
         raise InputError(f"train.snapshot_steps: expected a list of positive step numbers, got {snaps!r}")
     t["snapshot_steps"] = sorted(set(int(x) for x in snaps))
     _check_seg_stage(cfg)
+    _check_mesh_every(cfg)
     if t["monitor"] not in ("val_loss", "val_dice", "train_loss"):
         raise InputError(f"train.monitor: expected val_loss, val_dice or train_loss, got {t['monitor']!r}")
     if not float(cfg["optim"]["lr"]) > 0:
@@ -170,6 +171,20 @@ def _check_seg_stage(cfg: dict) -> None:
     if not m["seg_head"] or int(m["seg_classes"]) < 2:
         raise InputError(f"train.seg_stage: the first stage trains the 8-class segmentation head, and this model has "
                          f"{'no head' if not m['seg_head'] else 'a 1-class (occupancy) head'}; set model.seg_classes: 8")
+
+
+def _check_mesh_every(cfg: dict) -> None:
+    """``train.mesh_every`` as an integer >= 1; above 1 it needs the 8-class head the steps between train."""
+    t = cfg["train"]
+    k = t.get("mesh_every", 1)
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise InputError(f"train.mesh_every: expected a positive integer (1 = the mesh blocks every step), got {k!r}")
+    t["mesh_every"] = k
+    m = cfg["model"]
+    if k > 1 and (not m["seg_head"] or int(m["seg_classes"]) < 2 or not float(cfg["loss"]["seg_weight"]) > 0):
+        raise InputError(f"train.mesh_every: the steps between mesh steps train the 8-class segmentation head alone, "
+                         f"and this model has {'no head' if not m['seg_head'] else 'a 1-class (occupancy) head' if int(m['seg_classes']) < 2 else 'loss.seg_weight 0'}; "
+                         "set model.seg_classes: 8 and loss.seg_weight > 0")
 
 
 def _resolve_loss(d) -> dict:

@@ -109,4 +109,6 @@ train:
   seg_stage: 0.0              # the first stage, as a fraction of the budget (max_steps, else max_minutes): the encoder
                               # and the 8-class head trained alone on the UNet's loss, mesh blocks not run; then
                               # everything jointly (0 = joint from the first step; needs model.seg_classes >= 2)
+  mesh_every: 1               # run the mesh blocks and their loss terms every N-th step; the N-1 steps between train
+                              # the encoder and 8-class head on seg_weight x the head's loss alone (cheaper steps)
   find_unused_parameters: true  # DistributedDataParallel option (deep-supervision heads may go unused)

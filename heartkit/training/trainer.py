@@ -82,15 +82,22 @@ class TrainingRun:
         self.model, self.net, self.channels_last = build_model(cfg, self.space, info, model_fn, init)
         self.loss_fn = loss_fn or default_loss(cfg["loss"], self.space, info.device)
         self.seg_stage = float(t.get("seg_stage") or 0.0)
-        self.stage_loss_fn = None
-        if self.seg_stage:
+        self.mesh_every = int(t.get("mesh_every") or 1)
+        self.stage_loss_fn = self.head_loss_fn = None
+        for key, on, what in (("seg_stage", self.seg_stage, "a first segmentation stage"),
+                              ("mesh_every", self.mesh_every > 1, "head-only steps between mesh steps")):
+            if not on:
+                continue
             if loss_fn is not None or model_fn is not None:
-                raise InputError("train.seg_stage: a first segmentation stage is for the kit's own model and loss; "
-                                 "a custom model_fn / loss_fn trains in one stage (set train.seg_stage: 0)")
+                raise InputError(f"train.{key}: {what} is for the kit's own model and loss; a custom model_fn / "
+                                 f"loss_fn runs the mesh blocks every step (set train.{key} to its default)")
             if info.distributed and not t["find_unused_parameters"]:
-                raise InputError("train.seg_stage: the first stage leaves the mesh blocks unused; with several "
+                raise InputError(f"train.{key}: {what} leave the mesh blocks unused in some steps; with several "
                                  "processes set train.find_unused_parameters: true")
+        if self.seg_stage:
             self.stage_loss_fn = seg_stage_loss(cfg["loss"])
+        if self.mesh_every > 1:  # the total loss without its mesh terms: the same scale for Adam's moments
+            self.head_loss_fn = seg_stage_loss(cfg["loss"], weighted=True)
         self.opt = build_optimizer(cfg, self.model)
         self.monitor = Monitor(t["monitor"], self.val_ds is not None, bool(t["val_dice"]),
                                cfg["scheduler"]["threshold"], t["early_stopping"])
@@ -152,6 +159,9 @@ class TrainingRun:
         if self.in_seg_stage():  # the first stage: encoder and 8-class head alone, on the UNet's loss
             out = self.net(self._image(batch), with_seg=True, mesh=False)
             loss, terms = self.stage_loss_fn(out, batch)
+        elif not self.is_mesh_step():  # between mesh steps: the head's term of the total loss alone
+            out = self.net(self._image(batch), with_seg=True, mesh=False)
+            loss, terms = self.head_loss_fn(out, batch)
         else:
             out = self.net(self._image(batch))
             loss, terms = self.loss_fn(out, batch)
@@ -169,6 +179,11 @@ class TrainingRun:
             torch.nn.utils.clip_grad_norm_(self.model.parameters(), float(clip))
         self.opt.step()
         return float(loss.detach()), {k: float(v) for k, v in terms.items()}
+
+    def is_mesh_step(self) -> bool:
+        """Whether the next step runs the mesh blocks and their loss terms (every ``train.mesh_every``-th step,
+        counted from the first; the steps between train the encoder and head on the head's weighted term alone)."""
+        return self.state.step % self.mesh_every == 0
 
     def in_seg_stage(self) -> bool:
         """Whether the next step belongs to the first stage (``train.seg_stage`` of ``max_steps``, else of
