@@ -46,13 +46,18 @@ def test_blocks_wait_for_the_second_stage(tmp_path):
     assert max(moved(at4[k], init[k]) for k in blocks) > 1e-5
 
 
+@pytest.mark.parametrize("key, value", [("seg_stage", 0.5), ("mesh_every", 2)])
+def test_head_only_steps_need_the_8_class_head(tmp_path, key, value):
+    tr, va, sp = T.tiny_setup(tmp_path, n_train=1, n_val=0)
+    cfg = T.tiny_config(tr, va, sp, max_steps=4, **{key: value})  # the tiny model's 1-class head
+    with pytest.raises(InputError, match=rf"train.{key}: .*1-class .*seg_classes: 8"):
+        resolve_config(cfg)
+
+
 def test_seg_stage_refusals(tmp_path):
     tr, va, sp = T.tiny_setup(tmp_path, n_train=1, n_val=0)
-    cfg = T.tiny_config(tr, va, sp, max_steps=4, seg_stage=0.5)  # the tiny model's 1-class head
-    with pytest.raises(InputError, match=r"train.seg_stage: .*1-class .*seg_classes: 8"):
-        resolve_config(cfg)
+    cfg = T.tiny_config(tr, va, sp, max_steps=4, seg_stage=1.0)
     cfg["model"]["seg_classes"] = 8
-    cfg["train"]["seg_stage"] = 1.0
     with pytest.raises(InputError, match=r"train.seg_stage: expected a fraction .*\[0, 1\)"):
         resolve_config(cfg)
     cfg["train"].update(seg_stage=0.5, max_steps=None, max_minutes=None)
@@ -86,9 +91,7 @@ def test_mesh_every_skips_the_blocks_between_mesh_steps(tmp_path):
 
 def test_mesh_every_refusals(tmp_path):
     tr, va, sp = T.tiny_setup(tmp_path, n_train=1, n_val=0)
-    cfg = T.tiny_config(tr, va, sp, max_steps=4, mesh_every=2)  # the tiny model's 1-class head
-    with pytest.raises(InputError, match=r"train.mesh_every: .*1-class .*seg_classes: 8"):
-        resolve_config(cfg)
+    cfg = T.tiny_config(tr, va, sp, max_steps=4)
     cfg["model"]["seg_classes"] = 8
     for bad in (0, 1.5, True):
         cfg["train"]["mesh_every"] = bad
