@@ -20,6 +20,9 @@ def configure(p):
     p.add_argument("--seg-weight", type=float, default=None,
                    help=f"weight of the segmentation head's loss against the mesh losses (default "
                         f"{DemoPlan.seg_weight:g}, chosen on validation; pretrained/ was trained with 100)")
+    p.add_argument("--mesh-every", type=int, default=None,
+                   help=f"run the mesh blocks every N-th training step, the head alone in the steps between (default "
+                        f"{DemoPlan.mesh_every}, chosen on validation; pretrained/ was trained with 1)")
     p.add_argument("--export", default=None, help="also copy the trained model, config, log and metrics to this folder (e.g. pretrained/)")
 
 
@@ -34,6 +37,10 @@ def run(args) -> int:
         if not args.seg_weight > 0:
             raise InputError(f"--seg-weight: must be positive, got {args.seg_weight}")
         plan.seg_weight = float(args.seg_weight)
+    if args.mesh_every is not None:
+        if not args.mesh_every > 0:
+            raise InputError(f"--mesh-every: must be positive, got {args.mesh_every}")
+        plan.mesh_every = int(args.mesh_every)
     m = run_demo(args.out, plan, fresh=args.overwrite, export=args.export)
     for key in ("ct", "mr"):
         if key in m:
