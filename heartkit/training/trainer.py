@@ -89,10 +89,10 @@ class TrainingRun:
             if not on:
                 continue
             if loss_fn is not None or model_fn is not None:
-                raise InputError(f"train.{key}: {what} is for the kit's own model and loss; a custom model_fn / "
-                                 f"loss_fn runs the mesh blocks every step (set train.{key} to its default)")
+                raise InputError(f"train.{key} ({what}): only for the kit's own model and loss; a custom "
+                                 f"model_fn / loss_fn runs the mesh blocks every step (set train.{key} to its default)")
             if info.distributed and not t["find_unused_parameters"]:
-                raise InputError(f"train.{key}: {what} leave the mesh blocks unused in some steps; with several "
+                raise InputError(f"train.{key} ({what}): some steps leave the mesh blocks unused; with several "
                                  "processes set train.find_unused_parameters: true")
         if self.seg_stage:
             self.stage_loss_fn = seg_stage_loss(cfg["loss"])
