@@ -27,9 +27,9 @@ def test_the_plan_s_mesh_steps_reach_the_trainer():
     from heartkit.training import resolve_config
 
     plan = DemoPlan.default()
-    assert plan.mesh_every == 2  # chosen on validation (docs/method.md §8.4); pretrained/ used 1
+    assert plan.mesh_every == 4  # chosen on validation (docs/method.md §8.4); pretrained/ used 1
     cfg = training_config(plan, {"train_ct": Path("a")}, Path("space.npz"), 15.0)
-    assert resolve_config(cfg)["train"]["mesh_every"] == 2  # the demo's 8-class head allows it
+    assert resolve_config(cfg)["train"]["mesh_every"] == 4  # the demo's 8-class head allows it
     plan.mesh_every = 1
     assert training_config(plan, {"train_ct": Path("a")}, Path("space.npz"), 15.0)["train"]["mesh_every"] == 1
 
@@ -61,3 +61,28 @@ def test_the_model_card_s_command_gives_the_recipe_the_committed_weights_were_tr
     cfg = yaml.safe_load((root / "pretrained" / "config.yaml").read_text())
     assert args.seg_weight == cfg["loss"]["seg_weight"]
     assert args.mesh_every == cfg["train"].get("mesh_every", 1) == 1 != DemoPlan.mesh_every
+
+
+def test_the_model_card_s_fresh_series_commands_parse_and_use_seeds_no_split_has():
+    """pretrained/README.md's "Fresh series" check (3 x 10 phases, about 80 s: parsed here, not run): the three
+    commands are valid CLI lines that chain into one another, and their seeds lie outside every seed block the
+    demo's splits (training, validation, test, wide field) and the wider validation cohort draw from."""
+    import re
+    import shlex
+
+    from heartkit.cli import build_parser
+    from heartkit.demo.plan import ROI_SEED_OFFSET, SPLITS, DemoPlan
+
+    root = Path(__file__).resolve().parents[1]
+    card = (root / "pretrained" / "README.md").read_text()
+    block = next(b for b in re.findall(r"```bash\n(.*?)```", card, flags=re.S) if "heartkit phantom" in b)
+    phantom, predict, evaluate = (build_parser().parse_args(shlex.split(ln)[1:]) for ln in block.strip().splitlines())
+    assert (phantom.command, predict.command, evaluate.command) == ("phantom", "predict", "evaluate")
+    assert phantom.phases == 10 and predict.inputs == [phantom.out] and predict.checkpoint == "pretrained/model.pt"
+    assert evaluate.pred == predict.out and evaluate.truth == phantom.out
+    fresh = set(range(phantom.seed, phantom.seed + phantom.n))
+    plan = DemoPlan.default()
+    # each split's block, 16 seeds past its own subjects too (scripts/fit_on_val.py's wider cohort draws there)
+    used = {plan.seed + off + i for name, (_, off, _, _) in SPLITS.items() for i in range(getattr(plan, name) + 16)}
+    used |= {plan.seed + ROI_SEED_OFFSET + i for i in range(plan.test_roi)}
+    assert not fresh & used, sorted(fresh & used)
