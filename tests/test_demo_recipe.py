@@ -80,9 +80,14 @@ def test_the_model_card_s_fresh_series_commands_parse_and_use_seeds_no_split_has
     assert (phantom.command, predict.command, evaluate.command) == ("phantom", "predict", "evaluate")
     assert phantom.phases == 10 and predict.inputs == [phantom.out] and predict.checkpoint == "pretrained/model.pt"
     assert evaluate.pred == predict.out and evaluate.truth == phantom.out
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("fit_on_val", root / "scripts" / "fit_on_val.py")
+    fit_on_val = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fit_on_val)
+    wider = max(fit_on_val.EXTRA.values())  # the wider validation cohort draws past each split's own subjects
     fresh = set(range(phantom.seed, phantom.seed + phantom.n))
     plan = DemoPlan.default()
-    # each split's block, 16 seeds past its own subjects too (scripts/fit_on_val.py's wider cohort draws there)
-    used = {plan.seed + off + i for name, (_, off, _, _) in SPLITS.items() for i in range(getattr(plan, name) + 16)}
+    used = {plan.seed + off + i for name, (_, off, _, _) in SPLITS.items() for i in range(getattr(plan, name) + wider)}
     used |= {plan.seed + ROI_SEED_OFFSET + i for i in range(plan.test_roi)}
     assert not fresh & used, sorted(fresh & used)
