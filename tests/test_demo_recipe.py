@@ -27,9 +27,9 @@ def test_the_plan_s_mesh_steps_reach_the_trainer():
     from heartkit.training import resolve_config
 
     plan = DemoPlan.default()
-    assert plan.mesh_every == 4  # chosen on validation (docs/method.md §8.4); pretrained/ used 1
+    assert plan.mesh_every == 8  # chosen on validation (docs/method.md §8.4); pretrained/ used 1
     cfg = training_config(plan, {"train_ct": Path("a")}, Path("space.npz"), 15.0)
-    assert resolve_config(cfg)["train"]["mesh_every"] == 4  # the demo's 8-class head allows it
+    assert resolve_config(cfg)["train"]["mesh_every"] == 8  # the demo's 8-class head allows it
     plan.mesh_every = 1
     assert training_config(plan, {"train_ct": Path("a")}, Path("space.npz"), 15.0)["train"]["mesh_every"] == 1
 

@@ -53,7 +53,7 @@ class DemoPlan:
     seed: int = 1000
     seg_classes: int = 8
     seg_weight: float = 1000.0
-    mesh_every: int = 4
+    mesh_every: int = 8
     fit: str = "probabilities"
 
     @property

@@ -362,12 +362,13 @@ cells = [
     15 minutes the two schedules fitted equally well (whole-heart Dice 0.897 jointly, 0.895 staged), and the joint
     one's own mesh blocks were better (0.819 against 0.782), so `make demo` trains jointly.
 
-    What `make demo` does instead is interleave the two kinds of step: `train.mesh_every: 4` runs the whole model
-    on the total loss every fourth step, and only the encoder and head, on $w_{seg}\,\mathcal L_{seg}$, in the three
+    What `make demo` does instead is interleave the two kinds of step: `train.mesh_every: 8` runs the whole model
+    on the total loss every eighth step, and only the encoder and head, on $w_{seg}\,\mathcal L_{seg}$, in the seven
     steps between. Such a step costs less than half of a full one, so the same 15 minutes hold about half as many
-    steps again; on the validation split that gained a point of fitted Dice and, on the wider validation cohort,
-    nearly four points of ejection fraction, while the network's own meshes, whose blocks got a quarter of the
-    updates, lost five Dice points (docs/method.md §8.4).
+    steps again. On the validation splits each move from every step to every second, fourth and eighth gained
+    fitted Dice or ejection fraction (every eighth against every fourth, in one session: 2.6 EF points on the wider
+    validation cohort), while the network's own meshes, whose blocks got fewer and fewer of the updates, lost
+    more than ten Dice points on the way (docs/method.md §8.4).
 
     ## 5 · The pretrained model
 
